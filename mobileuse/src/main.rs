@@ -1,0 +1,14 @@
+use clap::Parser;
+
+#[tokio::main(flavor = "multi_thread")]
+async fn main() -> std::process::ExitCode {
+    let cli = mobileuse::Cli::parse();
+    mobileuse_runtime::telemetry::init(cli.common.log_json);
+    match mobileuse::run(cli).await {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

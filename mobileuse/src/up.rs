@@ -1,0 +1,165 @@
+//! `mobileuse up`: a whole stack on this machine. A Zenoh router runs inside this process;
+//! every role runs as a child process connected to it, with its log lines prefixed by its
+//! name. SIGTERM or Ctrl-C stops the children (SIGTERM, then SIGKILL after a grace period);
+//! the children also get SIGTERM if this process dies.
+
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::Duration;
+
+use anyhow::{bail, Context};
+use mobileuse_protocol::{Bus, BusConfig, Mode, Role};
+use mobileuse_runtime::shutdown::Shutdown;
+use mobileuse_runtime::{process, Common};
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::{Child, Command};
+use tracing::{error, info, warn};
+
+#[derive(Debug, clap::Args)]
+pub struct UpArgs {
+    /// Where the router listens (children connect here) [default: tcp/127.0.0.1:7447].
+    #[arg(long = "router-listen")]
+    pub router_listen: Option<String>,
+    /// Directory holding the role binaries [default: the directory of this executable].
+    #[arg(long)]
+    pub bin_dir: Option<PathBuf>,
+    /// Seconds a child gets to stop after SIGTERM before it is killed.
+    #[arg(long, default_value_t = 5)]
+    pub grace_s: u64,
+}
+
+/// One child of the stack: a display name, the binary, extra arguments.
+struct ChildSpec {
+    name: &'static str,
+    binary: &'static str,
+    args: &'static [&'static str],
+}
+
+const STACK: &[ChildSpec] = &[
+    ChildSpec { name: "device-bridge", binary: "mobileuse-device-bridge", args: &[] },
+    ChildSpec { name: "operator", binary: "mobileuse-operator", args: &[] },
+    ChildSpec { name: "action-reflector", binary: "mobileuse-reflector", args: &["--role", "action"] },
+    ChildSpec { name: "trajectory-reflector", binary: "mobileuse-reflector", args: &["--role", "trajectory"] },
+    ChildSpec { name: "global-reflector", binary: "mobileuse-reflector", args: &["--role", "global"] },
+    ChildSpec { name: "progressor", binary: "mobileuse-progressor", args: &[] },
+    ChildSpec { name: "explorer", binary: "mobileuse-explorer", args: &[] },
+];
+
+pub async fn run(common: &Common, args: UpArgs, shutdown: Shutdown) -> anyhow::Result<()> {
+    let listen = args
+        .router_listen
+        .clone()
+        .or_else(|| common.bus.listen.first().cloned())
+        .unwrap_or_else(|| mobileuse_protocol::bus::DEFAULT_ROUTER.to_owned());
+    let bin_dir = match args.bin_dir {
+        Some(dir) => dir,
+        None => std::env::current_exe()?
+            .parent()
+            .context("executable has no directory")?
+            .to_owned(),
+    };
+    for spec in STACK {
+        let path = bin_dir.join(spec.binary);
+        if !path.exists() {
+            bail!(
+                "{} not found in {}; build the workspace first (`cargo build --workspace`) or pass --bin-dir",
+                spec.binary,
+                bin_dir.display()
+            );
+        }
+    }
+
+    let router_config = BusConfig {
+        mode: Mode::Router,
+        connect: Vec::new(),
+        listen: vec![listen.clone()],
+        ..common.bus.clone()
+    };
+    let router = Bus::open(&router_config, Role::Cli, common.instance.clone())
+        .await
+        .with_context(|| format!("cannot start the router on {listen}; is the port taken?"))?;
+    info!(%listen, "router up");
+    let connect = listen.replace("0.0.0.0", "127.0.0.1");
+
+    let mut children = Vec::new();
+    for spec in STACK {
+        match spawn(&bin_dir, spec, &connect, &common.bus.root) {
+            Ok(child) => children.push((spec.name, child)),
+            Err(e) => {
+                error!("{e:#}");
+                stop_all(&mut children, Duration::from_secs(args.grace_s)).await;
+                return Err(e);
+            }
+        }
+    }
+    info!(children = children.len(), "stack up; Ctrl-C to stop");
+
+    // Wait for shutdown, noting children that die on their own.
+    let mut watch = tokio::time::interval(Duration::from_millis(500));
+    loop {
+        tokio::select! {
+            () = shutdown.wait() => break,
+            _ = watch.tick() => {
+                for (name, child) in &mut children {
+                    if let Ok(Some(status)) = child.try_wait() {
+                        warn!(child = *name, %status, "exited on its own");
+                    }
+                }
+                children.retain_mut(|(_, child)| !matches!(child.try_wait(), Ok(Some(_))));
+            }
+        }
+    }
+    stop_all(&mut children, Duration::from_secs(args.grace_s)).await;
+    let _ = tokio::time::timeout(Duration::from_secs(1), router.session().close()).await;
+    info!("stack stopped");
+    Ok(())
+}
+
+fn spawn(bin_dir: &Path, spec: &ChildSpec, connect: &str, root: &str) -> anyhow::Result<Child> {
+    let mut command = Command::new(bin_dir.join(spec.binary));
+    command
+        .args(spec.args)
+        .args(["--mode", "client", "--connect", connect, "--bus-root", root])
+        .args(["--instance", &format!("{}-1", spec.name)])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .kill_on_drop(true);
+    process::die_with_parent(&mut command);
+    let mut child = command
+        .spawn()
+        .with_context(|| format!("cannot start {}", spec.binary))?;
+    let name = spec.name;
+    if let Some(out) = child.stdout.take() {
+        tokio::spawn(prefix_lines(name, out));
+    }
+    if let Some(err) = child.stderr.take() {
+        tokio::spawn(prefix_lines(name, err));
+    }
+    Ok(child)
+}
+
+async fn prefix_lines(name: &'static str, stream: impl tokio::io::AsyncRead + Unpin) {
+    let mut lines = BufReader::new(stream).lines();
+    while let Ok(Some(line)) = lines.next_line().await {
+        eprintln!("[{name:>20}] {line}");
+    }
+}
+
+async fn stop_all(children: &mut [(&'static str, Child)], grace: Duration) {
+    for (_, child) in children.iter() {
+        if let Some(pid) = child.id() {
+            process::terminate(pid);
+        }
+    }
+    let deadline = tokio::time::Instant::now() + grace;
+    for (name, child) in children.iter_mut() {
+        match tokio::time::timeout_at(deadline, child.wait()).await {
+            Ok(_) => {}
+            Err(_) => {
+                warn!(child = *name, "did not stop within {grace:?}; killing it");
+                let _ = child.kill().await;
+            }
+        }
+    }
+}

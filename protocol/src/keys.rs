@@ -1,0 +1,240 @@
+//! Every key expression of the system, one function each. No other crate formats a key.
+//!
+//! All keys sit under one root (default `mobileuse`) so several installations can share a
+//! router. Ids are inserted through their `key_chunk`, which never holds key syntax.
+
+use crate::ids::{DeviceSerial, FrameId, InstanceId, TaskId};
+use crate::messages::ReflectionLevel;
+use crate::role::Role;
+
+pub const DEFAULT_ROOT: &str = "mobileuse";
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("bus root {0:?} must be one or more key chunks of ASCII letters, digits and `-_.`, separated by `/`")]
+pub struct BadRoot(pub String);
+
+/// Builds the keys of one installation.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Keys {
+    root: String,
+}
+
+impl Default for Keys {
+    fn default() -> Self {
+        Self {
+            root: DEFAULT_ROOT.to_owned(),
+        }
+    }
+}
+
+impl Keys {
+    pub fn new(root: &str) -> Result<Self, BadRoot> {
+        let ok = !root.is_empty()
+            && root.split('/').all(|chunk| {
+                !chunk.is_empty()
+                    && chunk
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+            });
+        if ok {
+            Ok(Self {
+                root: root.to_owned(),
+            })
+        } else {
+            Err(BadRoot(root.to_owned()))
+        }
+    }
+
+    pub fn root(&self) -> &str {
+        &self.root
+    }
+
+    /// `{root}/**`: everything, for monitors.
+    pub fn everything(&self) -> String {
+        format!("{}/**", self.root)
+    }
+
+    /// `{root}/task/{task_id}/event` — [`crate::TaskEvent`], published by the operator.
+    pub fn task_event(&self, task: &TaskId) -> String {
+        format!("{}/task/{}/event", self.root, task.key_chunk())
+    }
+
+    /// `{root}/task/*/event` — every task's lifecycle, for `mobileuse run` and monitors.
+    pub fn all_task_events(&self) -> String {
+        format!("{}/task/*/event", self.root)
+    }
+
+    /// `{root}/task/{task_id}/step/{n}` — [`crate::StepRecord`], published by the operator.
+    pub fn step(&self, task: &TaskId, step: u32) -> String {
+        format!("{}/task/{}/step/{step}", self.root, task.key_chunk())
+    }
+
+    /// `{root}/task/{task_id}/**` — everything about one task.
+    pub fn task_all(&self, task: &TaskId) -> String {
+        format!("{}/task/{}/**", self.root, task.key_chunk())
+    }
+
+    /// `{root}/task/{task_id}/step/{n}/reflection/{level}` — [`crate::ReflectionRecord`],
+    /// published by the operator with the reflector's result or why it was skipped.
+    pub fn reflection(&self, task: &TaskId, step: u32, level: ReflectionLevel) -> String {
+        format!(
+            "{}/task/{}/step/{step}/reflection/{}",
+            self.root,
+            task.key_chunk(),
+            level.as_str()
+        )
+    }
+
+    /// `{root}/task/{task_id}/step/{n}/progress` — [`crate::ProgressRecord`], published by the
+    /// operator with the progressor's summary or why it was skipped.
+    pub fn progress(&self, task: &TaskId, step: u32) -> String {
+        format!("{}/task/{}/step/{step}/progress", self.root, task.key_chunk())
+    }
+
+    /// `{root}/device/{serial}/info` — [`crate::DeviceInfo`], published and answered by the
+    /// bridge serving that device.
+    pub fn device_info(&self, device: &DeviceSerial) -> String {
+        format!("{}/device/{}/info", self.root, device.key_chunk())
+    }
+
+    /// `{root}/device/*/info` — all devices, for `mobileuse devices`.
+    pub fn all_device_info(&self) -> String {
+        format!("{}/device/*/info", self.root)
+    }
+
+    /// `{root}/device/{serial}/frame/{frame_id}` — queryable by the bridge: a
+    /// [`crate::FrameRequest`] gets the [`crate::Frame`] in the asked format.
+    pub fn frame(&self, device: &DeviceSerial, frame: &FrameId) -> String {
+        format!(
+            "{}/device/{}/frame/{}",
+            self.root,
+            device.key_chunk(),
+            frame.key_chunk()
+        )
+    }
+
+    /// `{root}/device/{serial}/frame/*` — the bridge's queryable for all frames of a device.
+    pub fn frames(&self, device: &DeviceSerial) -> String {
+        format!("{}/device/{}/frame/*", self.root, device.key_chunk())
+    }
+
+    /// `{root}/device/{serial}/capture` — queryable by the bridge: a
+    /// [`crate::CaptureRequest`] gets the [`crate::FrameMeta`] of a fresh screenshot.
+    pub fn capture(&self, device: &DeviceSerial) -> String {
+        format!("{}/device/{}/capture", self.root, device.key_chunk())
+    }
+
+    /// `{root}/device/{serial}/act` — queryable by the bridge: an [`crate::ActionRequest`]
+    /// gets an [`crate::ActionOutcome`]. The most sensitive key of the system: whoever may
+    /// query it can tap anywhere on the phone; the router's ACL restricts it to the operator.
+    pub fn act(&self, device: &DeviceSerial) -> String {
+        format!("{}/device/{}/act", self.root, device.key_chunk())
+    }
+
+    /// `{root}/svc/{role}/{instance}` — queryable for one instance's work, declared by that
+    /// service; the request and reply types depend on the role.
+    pub fn service(&self, role: Role, instance: &InstanceId) -> String {
+        format!("{}/svc/{}/{}", self.root, role.as_str(), instance.key_chunk())
+    }
+
+    /// `{root}/alive/{role}/{instance}` — liveliness token of every process.
+    pub fn alive(&self, role: Role, instance: &InstanceId) -> String {
+        format!(
+            "{}/alive/{}/{}",
+            self.root,
+            role.as_str(),
+            instance.key_chunk()
+        )
+    }
+
+    /// `{root}/alive/{role}/*` — the live instances of one role.
+    pub fn alive_role(&self, role: Role) -> String {
+        format!("{}/alive/{}/*", self.root, role.as_str())
+    }
+
+    /// `{root}/alive/**` — every live process.
+    pub fn alive_all(&self) -> String {
+        format!("{}/alive/**", self.root)
+    }
+
+    /// `{root}/alive/device/{serial}` — liveliness token for a device while a bridge
+    /// serves it and it is online.
+    pub fn device_alive(&self, device: &DeviceSerial) -> String {
+        format!("{}/alive/device/{}", self.root, device.key_chunk())
+    }
+
+    /// `{root}/knowledge/query` — queryable by the knowledge service: a
+    /// [`crate::KnowledgeQuery`] gets a [`crate::KnowledgeReply`].
+    pub fn knowledge_query(&self) -> String {
+        format!("{}/knowledge/query", self.root)
+    }
+
+    /// Parses `{root}/alive/{role}/{instance}` back into its parts.
+    pub fn parse_alive(&self, key: &str) -> Option<(Role, InstanceId)> {
+        let rest = key.strip_prefix(&self.root)?.strip_prefix("/alive/")?;
+        let (role, instance) = rest.split_once('/')?;
+        Some((role.parse().ok()?, InstanceId::new(instance).ok()?))
+    }
+
+    /// Parses `{root}/alive/device/{serial}` back into the serial.
+    pub fn parse_device_alive(&self, key: &str) -> Option<DeviceSerial> {
+        let chunk = key
+            .strip_prefix(&self.root)?
+            .strip_prefix("/alive/device/")?;
+        DeviceSerial::from_key_chunk(chunk).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_match_the_design_table() {
+        let k = Keys::default();
+        let task = TaskId::new("t1").unwrap();
+        let dev = DeviceSerial::new("127.0.0.1:5555").unwrap();
+        let frame = FrameId::new("f9").unwrap();
+        assert_eq!(k.task_event(&task), "mobileuse/task/t1/event");
+        assert_eq!(k.step(&task, 3), "mobileuse/task/t1/step/3");
+        assert_eq!(
+            k.reflection(&task, 3, ReflectionLevel::Trajectory),
+            "mobileuse/task/t1/step/3/reflection/trajectory"
+        );
+        assert_eq!(k.progress(&task, 3), "mobileuse/task/t1/step/3/progress");
+        assert_eq!(k.device_info(&dev), "mobileuse/device/127.0.0.1:5555/info");
+        assert_eq!(
+            k.frame(&dev, &frame),
+            "mobileuse/device/127.0.0.1:5555/frame/f9"
+        );
+        assert_eq!(k.act(&dev), "mobileuse/device/127.0.0.1:5555/act");
+        let inst = InstanceId::new("ar-1").unwrap();
+        assert_eq!(
+            k.service(Role::ActionReflector, &inst),
+            "mobileuse/svc/action-reflector/ar-1"
+        );
+        assert_eq!(
+            k.alive(Role::ActionReflector, &inst),
+            "mobileuse/alive/action-reflector/ar-1"
+        );
+    }
+
+    #[test]
+    fn alive_keys_parse_back() {
+        let k = Keys::new("lab/phones").unwrap();
+        let inst = InstanceId::new("p-2").unwrap();
+        let key = k.alive(Role::Progressor, &inst);
+        assert_eq!(k.parse_alive(&key), Some((Role::Progressor, inst)));
+        assert_eq!(k.parse_alive("mobileuse/alive/progressor/p-2"), None);
+        let dev = DeviceSerial::new("weird/serial").unwrap();
+        assert_eq!(k.parse_device_alive(&k.device_alive(&dev)), Some(dev));
+    }
+
+    #[test]
+    fn roots_are_validated() {
+        assert!(Keys::new("a/b").is_ok());
+        for bad in ["", "a//b", "a/*", "a/$x", "/a"] {
+            assert!(Keys::new(bad).is_err(), "{bad}");
+        }
+    }
+}

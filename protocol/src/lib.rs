@@ -1,0 +1,27 @@
+//! The MobileUse wire protocol: everything that crosses the bus.
+//!
+//! - [`ids`]: validated id newtypes that fit in one key chunk ([`TaskId`], [`DeviceSerial`], ...).
+//! - [`role`]: the roles a process plays.
+//! - [`messages`]: every message type of every role, and the [`Message`] trait.
+//! - [`codec`]: the envelope and the only MessagePack code in the workspace.
+//! - [`keys`]: one function per key expression.
+//! - [`bus`]: shared bus flags, opening a Zenoh session, typed publish/subscribe/query/serve.
+//! - [`pool`]: worker pools over liveliness, for services that scale out.
+//!
+//! Architecture invariant: no other crate names the codec or formats a key expression.
+
+pub mod bus;
+pub mod codec;
+pub mod ids;
+pub mod keys;
+pub mod messages;
+pub mod pool;
+pub mod role;
+
+pub use bus::{Bus, BusEvent, Watch, BusArgs, BusConfig, BusError, BusFile, Mode, QueryError, Service, Subscription};
+pub use codec::{decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender};
+pub use ids::{ActionId, DeviceSerial, FrameId, IdError, InstanceId, KnowledgeId, TaskId};
+pub use keys::Keys;
+pub use messages::*;
+pub use pool::{PoolError, Served, WorkerPool};
+pub use role::Role;

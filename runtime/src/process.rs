@@ -1,0 +1,36 @@
+//! Signals to child processes. The only unsafe code of the workspace lives here: thin calls
+//! into libc that cannot violate memory safety.
+#![allow(unsafe_code)]
+
+/// Sends SIGTERM to `pid`. Returns false when the process is already gone.
+pub fn terminate(pid: u32) -> bool {
+    send(pid, libc::SIGTERM)
+}
+
+/// Sends SIGKILL to `pid`.
+pub fn kill(pid: u32) -> bool {
+    send(pid, libc::SIGKILL)
+}
+
+fn send(pid: u32, signal: libc::c_int) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: kill(2) takes plain integers and touches no memory of ours.
+    unsafe { libc::kill(pid, signal) == 0 }
+}
+
+/// Makes a child started from `command` receive SIGTERM when this process dies, so a killed
+/// `mobileuse up` leaves no process behind.
+pub fn die_with_parent(command: &mut tokio::process::Command) {
+    // SAFETY: the closure runs between fork and exec and only calls prctl(2), which is
+    // async-signal-safe.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) == -1 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}

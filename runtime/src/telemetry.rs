@@ -1,0 +1,25 @@
+//! The one tracing setup of every binary: `RUST_LOG` through `EnvFilter` (default `info`,
+//! noisy dependencies capped at `warn`), to stderr, text or JSON lines.
+
+use tracing_subscriber::EnvFilter;
+
+const NOISY: &[&str] = &["zenoh", "zenoh_transport", "zenoh_link_tcp", "hyper", "reqwest", "rustls"];
+
+/// Installs the global subscriber. Safe to call twice (the second call does nothing).
+pub fn init(json: bool) {
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        let mut filter = EnvFilter::new("info");
+        for krate in NOISY {
+            filter = filter.add_directive(format!("{krate}=warn").parse().expect("valid directive"));
+        }
+        filter
+    });
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    let _ = if json {
+        builder.json().try_init()
+    } else {
+        builder.try_init()
+    };
+}
