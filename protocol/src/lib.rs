@@ -17,6 +17,7 @@ pub mod keys;
 pub mod messages;
 pub mod pool;
 pub mod role;
+pub mod samples;
 
 pub use bus::{Bus, BusEvent, Watch, BusArgs, BusConfig, BusError, BusFile, Mode, QueryError, Service, Subscription};
 pub use codec::{decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender};

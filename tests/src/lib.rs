@@ -1,1 +1,203 @@
-//! placeholder
+//! Harness for the multi-process tests in `tests/tests/`: a real Zenoh router on loopback,
+//! the workspace's binaries started as child processes, and deadlines on everything.
+//!
+//! The binaries are found next to the test executable's `deps/` folder (the workspace's
+//! `target/debug`), which `cargo test --workspace` fills before any test runs.
+
+use std::net::TcpListener;
+use std::path::PathBuf;
+use std::process::Stdio;
+use std::time::Duration;
+
+use mobileuse_protocol::{Bus, BusConfig, InstanceId, Mode, Role};
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::{Child, Command};
+
+/// A loopback TCP port that was free a moment ago.
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("no free loopback port")
+}
+
+/// The workspace's `target/debug` (or whatever profile built this test).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("current exe");
+    let deps = exe.parent().expect("deps dir");
+    deps.parent().expect("profile dir").to_owned()
+}
+
+/// The path of a workspace binary; panics with advice when it was not built.
+pub fn bin(name: &str) -> PathBuf {
+    let path = bin_dir().join(name);
+    assert!(
+        path.exists(),
+        "{} is missing; run the tests with `cargo test --workspace` so every binary is built",
+        path.display()
+    );
+    path
+}
+
+/// Bus settings of a client of the router at `endpoint`.
+pub fn client_config(endpoint: &str) -> BusConfig {
+    BusConfig {
+        mode: Mode::Client,
+        connect: vec![endpoint.to_owned()],
+        listen: Vec::new(),
+        zenoh_config: None,
+        root: "mobileuse".into(),
+        multicast_scouting: false,
+    }
+}
+
+/// A Zenoh router inside the test process, on a fresh loopback port.
+pub struct Router {
+    pub endpoint: String,
+    pub bus: Bus,
+}
+
+impl Router {
+    pub async fn start() -> Router {
+        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+        let config = BusConfig {
+            mode: Mode::Router,
+            connect: Vec::new(),
+            listen: vec![endpoint.clone()],
+            ..client_config(&endpoint)
+        };
+        let bus = within(
+            10,
+            "router start",
+            Bus::open(&config, Role::Test, InstanceId::new("router").unwrap()),
+        )
+        .await
+        .expect("router opens");
+        Router { endpoint, bus }
+    }
+
+    /// A client session of this router speaking as `role`.
+    pub async fn client(&self, role: Role, instance: &str) -> Bus {
+        within(
+            10,
+            "client open",
+            Bus::open(
+                &client_config(&self.endpoint),
+                role,
+                InstanceId::new(instance).unwrap(),
+            ),
+        )
+        .await
+        .expect("client opens")
+    }
+}
+
+/// Awaits `future` for at most `seconds`, panicking with `what` when it takes longer.
+pub async fn within<F: std::future::Future>(seconds: u64, what: &str, future: F) -> F::Output {
+    tokio::time::timeout(Duration::from_secs(seconds), future)
+        .await
+        .unwrap_or_else(|_| panic!("{what} did not finish within {seconds} s"))
+}
+
+/// A child process that is killed when dropped, with its output collected line by line.
+pub struct Proc {
+    pub name: String,
+    pub child: Child,
+    pub lines: tokio::sync::mpsc::UnboundedReceiver<String>,
+}
+
+impl Proc {
+    /// Starts `binary` with `args`; stdout and stderr lines arrive on `lines`, and are echoed
+    /// to the test's stderr with the process name so failures can be read.
+    pub fn spawn(binary: &str, args: &[&str]) -> Proc {
+        let mut command = Command::new(bin(binary));
+        command
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .kill_on_drop(true);
+        let mut child = command.spawn().unwrap_or_else(|e| panic!("cannot start {binary}: {e}"));
+        let (tx, lines) = tokio::sync::mpsc::unbounded_channel();
+        let name = format!("{binary} {}", args.join(" "));
+        for stream in [
+            child.stdout.take().map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
+            child.stderr.take().map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            let tx = tx.clone();
+            let label = binary.to_owned();
+            tokio::spawn(async move {
+                let mut reader = BufReader::new(stream).lines();
+                while let Ok(Some(line)) = reader.next_line().await {
+                    eprintln!("[{label}] {line}");
+                    let _ = tx.send(line);
+                }
+            });
+        }
+        Proc { name, child, lines }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.id().expect("process still running")
+    }
+
+    /// Waits until a line containing `needle` is printed, returning it.
+    pub async fn wait_for_line(&mut self, needle: &str, seconds: u64) -> String {
+        let what = format!("{} printing {needle:?}", self.name);
+        within(seconds, &what, async {
+            while let Some(line) = self.lines.recv().await {
+                if line.contains(needle) {
+                    return line;
+                }
+            }
+            panic!("{} ended its output without {needle:?}", self.name);
+        })
+        .await
+    }
+
+    /// SIGTERM, then the exit status, which must come within `seconds`.
+    pub async fn terminate(&mut self, seconds: u64) -> std::process::ExitStatus {
+        mobileuse_runtime::process::terminate(self.pid());
+        let what = format!("{} exiting after SIGTERM", self.name);
+        within(seconds, &what, self.child.wait()).await.expect("wait")
+    }
+}
+
+/// The pids of the live children of `pid`, read from /proc.
+pub fn children_of(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for entry in entries.flatten() {
+        let Some(child) = entry.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else {
+            continue;
+        };
+        // Fields after the command name (which is in parentheses and may hold spaces).
+        let Some(rest) = stat.rsplit_once(')').map(|(_, rest)| rest) else {
+            continue;
+        };
+        let fields: Vec<&str> = rest.split_whitespace().collect();
+        let (state, ppid) = (fields.first().copied(), fields.get(1).and_then(|p| p.parse::<u32>().ok()));
+        if ppid == Some(pid) && state != Some("Z") {
+            out.push(child);
+        }
+    }
+    out
+}
+
+/// Whether a process with this pid exists and is not a zombie.
+pub fn is_running(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|stat| {
+            let state = stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().next());
+            state != Some("Z")
+        })
+        .unwrap_or(false)
+}

@@ -1,0 +1,373 @@
+//! One representative message of every kind, with fixed envelopes. The golden tests pin
+//! their bytes, the Python reader test publishes them, and they document the wire format by
+//! example.
+
+use crate::codec::{self, Envelope, SchemaVersion, Sender, TraceContext};
+use crate::ids::{ActionId, DeviceSerial, FrameId, InstanceId, KnowledgeId, TaskId};
+use crate::keys::Keys;
+use crate::messages::*;
+use crate::role::Role;
+
+/// One encoded sample: its kind, the key it would be published on, and its bytes.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    pub kind: &'static str,
+    pub key: String,
+    pub bytes: Vec<u8>,
+}
+
+fn envelope<T: Message>(role: Role, body: T) -> Vec<u8> {
+    codec::encode(&Envelope {
+        schema: SchemaVersion::CURRENT,
+        kind: T::KIND.to_owned(),
+        sender: Sender {
+            role,
+            instance: InstanceId::new("golden-1").expect("valid"),
+        },
+        sent_at_ms: 1_765_000_000_000,
+        trace: TraceContext {
+            traceparent: Some("00-4bf92f3577b34da6a3ce929d0e0e4736-00f067aa0ba902b7-01".into()),
+        },
+        body,
+    })
+    .expect("samples encode")
+}
+
+fn sample<T: Message>(key: String, role: Role, body: T) -> Sample {
+    Sample {
+        kind: T::KIND,
+        key,
+        bytes: envelope(role, body),
+    }
+}
+
+/// Every message kind once.
+pub fn all() -> Vec<Sample> {
+    let k = Keys::default();
+    let task = TaskId::new("task-golden").expect("valid");
+    let device = DeviceSerial::new("127.0.0.1:6520").expect("valid");
+    let frame = FrameId::new("frame-7").expect("valid");
+    let frame2 = FrameId::new("frame-8").expect("valid");
+    let operator = InstanceId::new("operator-1").expect("valid");
+    let action = Action::Click {
+        coordinate: Point { x: 540, y: 1200 },
+    };
+    let meta = FrameMeta {
+        frame_id: frame2.clone(),
+        device: device.clone(),
+        format: ImageFormat::Png,
+        width: 1080,
+        height: 2400,
+        captured_at_ms: 1_765_000_000_100,
+        capture_method: "screencap-raw".into(),
+    };
+    let reflection = ActionReflection {
+        verdict: ActionVerdict::NoChange,
+        error: Some("the tap landed on a banner that ignores taps".into()),
+        changed: vec![Rect {
+            x: 0,
+            y: 300,
+            width: 1080,
+            height: 200,
+        }],
+    };
+    let summary = StepSummary {
+        step: 3,
+        action: action.clone(),
+        description: "Tap the Save button".into(),
+        thought: "The note is typed; save it.".into(),
+        action_reflection: Some(reflection.clone()),
+        frame_after: Some(frame2.clone()),
+    };
+    let usage = ModelUsage {
+        model: "qwen2.5-vl-72b".into(),
+        prompt_tokens: 1500,
+        completion_tokens: 80,
+    };
+    let item = KnowledgeItem {
+        knowledge_id: KnowledgeId::new("kn-1").expect("valid"),
+        app: "Notes".into(),
+        text: "Long-press a note to delete it.".into(),
+        source_run: Some("explore-1".into()),
+        created_at_ms: 1_765_000_000_000,
+    };
+    let counters = TaskCounters {
+        operator_calls: 5,
+        action_reflections: 2,
+        action_reflections_skipped: 3,
+        trajectory_reflections: 1,
+        trajectory_reflections_skipped: 4,
+        global_reflections: 1,
+        progress_updates: 5,
+        parse_retries: 1,
+        prompt_tokens: 7500,
+        completion_tokens: 400,
+    };
+    vec![
+        sample(
+            k.service(Role::Operator, &operator),
+            Role::Cli,
+            TaskRequest {
+                task_id: task.clone(),
+                instruction: "Create a note called Groceries with milk and eggs".into(),
+                device: device.clone(),
+                options: TaskOptions::default(),
+            },
+        ),
+        sample(
+            k.service(Role::Operator, &operator),
+            Role::Operator,
+            TaskAccepted {
+                task_id: task.clone(),
+                operator: operator.clone(),
+                resumed: false,
+            },
+        ),
+        sample(
+            k.task_event(&task),
+            Role::Operator,
+            TaskEvent {
+                task_id: task.clone(),
+                event: TaskEventKind::Finished {
+                    result: TaskResult {
+                        outcome: TaskOutcome::Success,
+                        answer: None,
+                        steps: 5,
+                        reason: "global reflector: done".into(),
+                        counters,
+                    },
+                },
+            },
+        ),
+        sample(
+            k.step(&task, 3),
+            Role::Operator,
+            StepRecord {
+                task_id: task.clone(),
+                step: 3,
+                thought: "The note is typed; save it.".into(),
+                description: "Tap the Save button".into(),
+                action: action.clone(),
+                action_id: ActionId::for_step(&task, 3),
+                confidence: Some(-0.0123),
+                frame_before: frame.clone(),
+                frame_after: Some(frame2.clone()),
+                execution: StepExecution::Executed,
+                knowledge_used: vec![item.knowledge_id.clone()],
+                usage: usage.clone(),
+            },
+        ),
+        sample(
+            k.act(&device),
+            Role::Operator,
+            ActionRequest {
+                action_id: ActionId::for_step(&task, 4),
+                action: Action::Type {
+                    text: "milk & eggs".into(),
+                },
+                settle: SettleOptions::default(),
+            },
+        ),
+        sample(
+            k.act(&device),
+            Role::DeviceBridge,
+            ActionOutcome {
+                action_id: ActionId::for_step(&task, 4),
+                status: ActionStatus::Executed,
+                frame_after: Some(meta.clone()),
+                duplicate: false,
+                execute_ms: 120,
+                settle_ms: 310,
+            },
+        ),
+        sample(
+            k.capture(&device),
+            Role::Operator,
+            CaptureRequest {
+                settle: Some(SettleOptions::default()),
+            },
+        ),
+        sample(k.capture(&device), Role::DeviceBridge, meta.clone()),
+        sample(
+            k.frame(&device, &frame2),
+            Role::ActionReflector,
+            FrameRequest {
+                format: ImageFormat::Jpeg,
+                max_side: Some(1280),
+            },
+        ),
+        sample(
+            k.frame(&device, &frame2),
+            Role::DeviceBridge,
+            Frame {
+                meta: meta.clone(),
+                bytes: vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a],
+            },
+        ),
+        sample(
+            k.device_info(&device),
+            Role::DeviceBridge,
+            DeviceInfo {
+                serial: device.clone(),
+                state: DeviceState::Online,
+                model: "SimPhone".into(),
+                android_version: "14".into(),
+                sdk: 34,
+                screen: Size {
+                    width: 1080,
+                    height: 2400,
+                },
+                density: 420,
+                capture_method: "screencap-raw".into(),
+                apps: vec![AppInfo {
+                    package: "com.android.deskclock".into(),
+                    label: Some("Clock".into()),
+                    launch_activity: Some("com.android.deskclock.DeskClock".into()),
+                }],
+                bridge: InstanceId::new("device-bridge-1").expect("valid"),
+            },
+        ),
+        sample(
+            k.service(Role::ActionReflector, &InstanceId::new("ar-1").expect("valid")),
+            Role::Operator,
+            ActionReflectionRequest {
+                task_id: task.clone(),
+                step: 3,
+                instruction: "Create a note called Groceries".into(),
+                action: action.clone(),
+                description: "Tap the Save button".into(),
+                thought: "Save it.".into(),
+                before: FrameRef {
+                    device: device.clone(),
+                    frame_id: frame.clone(),
+                },
+                after: FrameRef {
+                    device: device.clone(),
+                    frame_id: frame2.clone(),
+                },
+            },
+        ),
+        sample(
+            k.service(Role::TrajectoryReflector, &InstanceId::new("tr-1").expect("valid")),
+            Role::Operator,
+            TrajectoryReflectionRequest {
+                task_id: task.clone(),
+                step: 6,
+                instruction: "Turn on Wi-Fi".into(),
+                trigger: TrajectoryTrigger::RepeatedAction { count: 3 },
+                recent: vec![summary.clone()],
+                progress: Some("Opened Settings.".into()),
+                frames: vec![FrameRef {
+                    device: device.clone(),
+                    frame_id: frame2.clone(),
+                }],
+            },
+        ),
+        sample(
+            k.service(Role::GlobalReflector, &InstanceId::new("gr-1").expect("valid")),
+            Role::Operator,
+            GlobalReflectionRequest {
+                task_id: task.clone(),
+                step: 9,
+                instruction: "Create a note called Groceries".into(),
+                history: vec![summary.clone()],
+                progress: Some("Note created and saved.".into()),
+                frames: vec![FrameRef {
+                    device: device.clone(),
+                    frame_id: frame2.clone(),
+                }],
+            },
+        ),
+        sample(
+            k.reflection(&task, 3, ReflectionLevel::Action),
+            Role::Operator,
+            ReflectionRecord {
+                task_id: task.clone(),
+                step: 3,
+                level: ReflectionLevel::Action,
+                outcome: ReflectionOutcome::Action(reflection.clone()),
+                usage: Some(usage.clone()),
+            },
+        ),
+        sample(
+            k.service(Role::Progressor, &InstanceId::new("pg-1").expect("valid")),
+            Role::Operator,
+            ProgressRequest {
+                task_id: task.clone(),
+                step: 3,
+                instruction: "Create a note called Groceries".into(),
+                previous: Some("Opened Notes.".into()),
+                history: vec![],
+                current: summary,
+                reflections: vec![],
+            },
+        ),
+        sample(
+            k.progress(&task, 3),
+            Role::Operator,
+            ProgressRecord {
+                task_id: task.clone(),
+                step: 3,
+                progress: Some("Opened Notes and created a note titled Groceries.".into()),
+                skipped: None,
+                usage: Some(usage),
+            },
+        ),
+        sample(
+            k.knowledge_query(),
+            Role::Operator,
+            KnowledgeQuery {
+                instruction: "Delete the note Groceries".into(),
+                app: Some("Notes".into()),
+                limit: 5,
+            },
+        ),
+        sample(
+            k.knowledge_query(),
+            Role::Knowledge,
+            KnowledgeReply {
+                items: vec![ScoredKnowledge {
+                    item: item.clone(),
+                    score: 2.5,
+                }],
+            },
+        ),
+        sample(
+            k.service(Role::Explorer, &InstanceId::new("ex-1").expect("valid")),
+            Role::Cli,
+            ExploreRequest {
+                run_id: TaskId::new("explore-1").expect("valid"),
+                device: device.clone(),
+                app: "Notes".into(),
+                max_steps: 20,
+                max_duration_ms: 600_000,
+            },
+        ),
+        sample(
+            k.service(Role::Explorer, &InstanceId::new("ex-1").expect("valid")),
+            Role::Explorer,
+            ExploreReport {
+                run_id: TaskId::new("explore-1").expect("valid"),
+                steps: 20,
+                learned: vec![item],
+                stopped_because: "step budget".into(),
+            },
+        ),
+        sample(
+            k.service(Role::Operator, &operator),
+            Role::Operator,
+            ServiceError::new(
+                ErrorCode::Unavailable,
+                "device 127.0.0.1:6520 is not served by any bridge",
+            ),
+        ),
+        sample(
+            k.alive(Role::Test, &InstanceId::new("golden-1").expect("valid")),
+            Role::Test,
+            Heartbeat {
+                seq: 1,
+                note: "hello".into(),
+            },
+        ),
+    ]
+}
