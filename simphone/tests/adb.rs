@@ -66,6 +66,32 @@ impl Adb {
             .unwrap_or_else(|e| panic!("adb {args:?} did not run: {e}"))
     }
 
+    /// `adb ARGS` with `input` on its standard input (a pipe, so no remote terminal).
+    async fn run_with_stdin(&self, args: &[&str], input: &[u8]) -> Output {
+        use tokio::io::AsyncWriteExt as _;
+        let mut cmd = Command::new(&self.bin);
+        cmd.arg("-P")
+            .arg(self.port.to_string())
+            .args(args)
+            .kill_on_drop(true);
+        cmd.stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped());
+        let mut child = cmd
+            .spawn()
+            .unwrap_or_else(|e| panic!("adb {args:?} did not run: {e}"));
+        let mut stdin = child.stdin.take().expect("stdin pipe");
+        timeout(STEP, stdin.write_all(input))
+            .await
+            .expect("stdin write timed out")
+            .expect("stdin write");
+        drop(stdin);
+        timeout(STEP, child.wait_with_output())
+            .await
+            .unwrap_or_else(|_| panic!("adb {args:?} timed out"))
+            .expect("adb output")
+    }
+
     async fn shell(&self, serial: &str, line: &str) -> String {
         let out = self.run(&["-s", serial, "shell", line]).await;
         assert!(
@@ -197,6 +223,15 @@ async fn adb_lists_the_phone_and_runs_shell_commands() {
         String::from_utf8_lossy(&out.stderr).contains("/system/bin/sh: no_such_tool: not found")
     );
 
+    // `adb shell` with no command and a pipe on stdin: lines run one by one, last status wins.
+    let piped = adb
+        .run_with_stdin(
+            &["-s", &serial, "shell"],
+            b"getprop ro.product.model\necho 'x y'\nfalse\n",
+        )
+        .await;
+    assert_eq!(String::from_utf8_lossy(&piped.stdout), "SimPhone 8\nx y\n");
+    assert_eq!(piped.status.code(), Some(1));
     let png = adb
         .run(&["-s", &serial, "exec-out", "screencap", "-p"])
         .await;

@@ -448,8 +448,8 @@ async fn run_service(
             stream.close().await;
             Ok(())
         }
-        Service::Interactive { framing } => {
-            let result = interactive(&mut stream, framing, &device, &faults, &drop_now).await;
+        Service::Interactive { framing, pty } => {
+            let result = interactive(&mut stream, framing, pty, &device, &faults, &drop_now).await;
             stream.close().await;
             result
         }
@@ -498,24 +498,32 @@ async fn write_output(
     }
 }
 
-/// A minimal line-at-a-time interactive shell (no job control, no line editing).
+/// A minimal line-at-a-time interactive shell (no job control, no line editing). With a
+/// terminal (`pty`) it prompts and echoes like `sh -i`; over a pipe it just runs each line,
+/// and under shell v2 reports the last status when the host closes stdin.
 async fn interactive(
     stream: &mut Stream,
     framing: ShellFraming,
+    pty: bool,
     device: &Arc<dyn Device>,
     faults: &Faults,
     drop_now: &Notify,
 ) -> Result<(), StreamClosed> {
-    let prompt = device.prompt();
+    let prompt = if pty { device.prompt() } else { String::new() };
+    let newline: &[u8] = if pty { b"\r\n" } else { b"" };
     let emit = |bytes: &[u8]| match framing {
         ShellFraming::Raw => bytes.to_vec(),
         ShellFraming::V2 => shell_v2::encode(shell_v2::ID_STDOUT, bytes),
     };
-    stream.write(&emit(prompt.as_bytes())).await?;
+    if !prompt.is_empty() {
+        stream.write(&emit(prompt.as_bytes())).await?;
+    }
     let mut decoder = shell_v2::Decoder::default();
     let mut line = Vec::new();
+    let mut status = 0u8;
     loop {
         let bytes = stream.read().await?;
+        let mut closing = false;
         let input = match framing {
             ShellFraming::Raw => bytes,
             ShellFraming::V2 => {
@@ -523,7 +531,7 @@ async fn interactive(
                 for (id, data) in decoder.feed(&bytes) {
                     match id {
                         shell_v2::ID_STDIN => input.extend(data),
-                        shell_v2::ID_CLOSE_STDIN => return Ok(()),
+                        shell_v2::ID_CLOSE_STDIN => closing = true,
                         _ => {}
                     }
                 }
@@ -533,34 +541,71 @@ async fn interactive(
         for byte in input {
             match byte {
                 b'\r' | b'\n' => {
-                    stream.write(&emit(b"\r\n")).await?;
+                    if !newline.is_empty() {
+                        stream.write(&emit(newline)).await?;
+                    }
                     let text = String::from_utf8_lossy(&line).trim().to_owned();
                     line.clear();
                     if text == "exit" {
-                        return Ok(());
+                        return finish(stream, framing, status).await;
                     }
                     if !text.is_empty() {
                         let Some(output) = run_one(device, faults, drop_now, text).await else {
                             return Ok(());
                         };
+                        status = output.exit_code;
                         let mut merged = output.stdout;
                         merged.extend(output.stderr);
-                        let merged = String::from_utf8_lossy(&merged).replace('\n', "\r\n");
-                        stream.write(&emit(merged.as_bytes())).await?;
+                        if pty {
+                            merged = String::from_utf8_lossy(&merged)
+                                .replace('\n', "\r\n")
+                                .into_bytes();
+                        }
+                        stream.write(&emit(&merged)).await?;
                     }
-                    stream.write(&emit(prompt.as_bytes())).await?;
+                    if !prompt.is_empty() {
+                        stream.write(&emit(prompt.as_bytes())).await?;
+                    }
                 }
-                0x04 => return Ok(()),
-                0x7f | 0x08 => {
+                0x04 if pty => return finish(stream, framing, status).await,
+                0x7f | 0x08 if pty => {
                     line.pop();
                 }
                 other => {
                     line.push(other);
-                    stream.write(&emit(&[other])).await?;
+                    if pty {
+                        stream.write(&emit(&[other])).await?;
+                    }
                 }
             }
         }
+        if closing {
+            let text = String::from_utf8_lossy(&line).trim().to_owned();
+            if !text.is_empty() && text != "exit" {
+                if let Some(output) = run_one(device, faults, drop_now, text).await {
+                    status = output.exit_code;
+                    let mut merged = output.stdout;
+                    merged.extend(output.stderr);
+                    stream.write(&emit(&merged)).await?;
+                }
+            }
+            return finish(stream, framing, status).await;
+        }
     }
+}
+
+/// Ends an interactive session: the exit status under shell v2, nothing otherwise.
+async fn finish(
+    stream: &mut Stream,
+    framing: ShellFraming,
+    status: u8,
+) -> Result<(), StreamClosed> {
+    if framing == ShellFraming::V2 {
+        stream
+            .write(&shell_v2::encode(shell_v2::ID_EXIT, &[status]))
+            .await?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

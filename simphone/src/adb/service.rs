@@ -24,6 +24,8 @@ pub enum Service {
     Interactive {
         /// Stream framing.
         framing: ShellFraming,
+        /// Whether the host asked for a terminal (prompt and echo) rather than a pipe.
+        pty: bool,
     },
 }
 
@@ -55,7 +57,9 @@ pub fn parse(payload: &[u8]) -> Option<Service> {
         ShellFraming::Raw
     };
     if command_line.trim().is_empty() {
-        Some(Service::Interactive { framing })
+        // Legacy `shell:` is always a terminal; v2 says `pty` or `raw`.
+        let pty = framing == ShellFraming::Raw || args.split(',').any(|a| a == "pty");
+        Some(Service::Interactive { framing, pty })
     } else {
         Some(Service::Command {
             command_line: command_line.to_owned(),
@@ -93,13 +97,22 @@ mod tests {
         assert_eq!(
             parse(b"shell:\0"),
             Some(Service::Interactive {
-                framing: ShellFraming::Raw
+                framing: ShellFraming::Raw,
+                pty: true
             })
         );
         assert_eq!(
             parse(b"shell,v2,pty:"),
             Some(Service::Interactive {
-                framing: ShellFraming::V2
+                framing: ShellFraming::V2,
+                pty: true
+            })
+        );
+        assert_eq!(
+            parse(b"shell,v2,raw:"),
+            Some(Service::Interactive {
+                framing: ShellFraming::V2,
+                pty: false
             })
         );
     }

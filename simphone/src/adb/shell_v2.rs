@@ -33,8 +33,7 @@ impl Decoder {
     pub fn feed(&mut self, bytes: &[u8]) -> Vec<(u8, Vec<u8>)> {
         self.buf.extend_from_slice(bytes);
         let mut out = Vec::new();
-        loop {
-            let Some(head) = self.buf.get(..5) else { break };
+        while let Some(head) = self.buf.get(..5) {
             let len = u32::from_le_bytes([head[1], head[2], head[3], head[4]]) as usize;
             let id = head[0];
             let Some(data) = self.buf.get(5..5usize.saturating_add(len)) else {

@@ -123,6 +123,9 @@ fn text_button(
     b
 }
 
+// A field is its geometry plus its identity; splitting them into a struct would only move
+// the same nine names one level down.
+#[allow(clippy::too_many_arguments)]
 fn field(
     g: &Geo,
     st: &PhoneState,
@@ -208,6 +211,7 @@ fn fab(g: &Geo, bottom: i32, package: &str, desc: &str, action: Action) -> Node 
 
 /// A vertical list of `count` rows of `row_h` design units between `top` and `bottom` px,
 /// scrolled by the stored offset. Returns the list node and its scroll limit.
+#[allow(clippy::too_many_arguments)]
 fn scroll_list(
     g: &Geo,
     st: &PhoneState,
