@@ -1,9 +1,14 @@
 //! The `mobileuse` command, the user's front end:
 //!
 //! - `monitor`: print every message on the bus ([`monitor`]);
-//! - `up`: a local stack, a Zenoh router in this process and every role as a child ([`up`]).
+//! - `up`: a local stack, a Zenoh router in this process and every role as a child ([`up`]);
+//! - `devices`, `act`, `screenshot`: the phones the bridges serve, one action by hand, one
+//!   frame to a file ([`devices`], [`act`], [`screenshot`]).
 
+pub mod act;
+pub mod devices;
 pub mod monitor;
+pub mod screenshot;
 pub mod up;
 
 use std::process::ExitCode;
@@ -29,6 +34,12 @@ pub enum Command {
     Monitor(monitor::MonitorArgs),
     /// Start a local stack: a Zenoh router and every role as a child process.
     Up(up::UpArgs),
+    /// List the phones the device bridges serve.
+    Devices(devices::DevicesArgs),
+    /// Run one action on a phone and print the outcome.
+    Act(act::ActArgs),
+    /// Save a fresh screenshot of a phone.
+    Screenshot(screenshot::ScreenshotArgs),
 }
 
 pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -47,6 +58,30 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             monitor::run(&bus, args, shutdown).await?;
         }
         Command::Up(args) => up::run(&common, args, shutdown).await?,
+        Command::Devices(args) => {
+            let bus = open(&common, &shutdown).await?;
+            let Some(bus) = bus else { return Ok(ExitCode::SUCCESS) };
+            devices::run(&bus, args).await?;
+        }
+        Command::Act(args) => {
+            let Some(bus) = open(&common, &shutdown).await? else { return Ok(ExitCode::SUCCESS) };
+            let outcome = act::run(&bus, args).await?;
+            if outcome.status != mobileuse_protocol::ActionStatus::Executed {
+                return Ok(ExitCode::FAILURE);
+            }
+        }
+        Command::Screenshot(args) => {
+            let Some(bus) = open(&common, &shutdown).await? else { return Ok(ExitCode::SUCCESS) };
+            screenshot::run(&bus, args).await?;
+        }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Opens the bus as the CLI; `None` when shutdown came first.
+async fn open(common: &mobileuse_runtime::Common, shutdown: &Shutdown) -> anyhow::Result<Option<Bus>> {
+    tokio::select! {
+        bus = Bus::open(&common.bus, Role::Cli, common.instance.clone()) => Ok(Some(bus?)),
+        () = shutdown.wait() => Ok(None),
+    }
 }

@@ -29,7 +29,11 @@ pub async fn run(bus: &Bus, args: MonitorArgs, shutdown: Shutdown) -> anyhow::Re
             () = shutdown.wait() => None,
         };
         let Some(event) = event else { break };
-        let line = if args.json { json_line(&event) } else { human_line(&event) };
+        let line = if args.json {
+            json_line(&event)
+        } else {
+            human_line(&event)
+        };
         let mut out = stdout.lock();
         if writeln!(out, "{line}").and_then(|()| out.flush()).is_err() {
             break; // stdout closed (e.g. piped into `head`)
@@ -46,7 +50,10 @@ pub async fn run(bus: &Bus, args: MonitorArgs, shutdown: Shutdown) -> anyhow::Re
 /// decode error.
 pub fn json_line(event: &BusEvent) -> String {
     let value = match event {
-        BusEvent::Message { key, message: Ok(env) } => serde_json::json!({
+        BusEvent::Message {
+            key,
+            message: Ok(env),
+        } => serde_json::json!({
             "key": key,
             "kind": env.kind,
             "schema": env.schema,
@@ -55,7 +62,10 @@ pub fn json_line(event: &BusEvent) -> String {
             "trace": env.trace,
             "body": env.body,
         }),
-        BusEvent::Message { key, message: Err(e) } => {
+        BusEvent::Message {
+            key,
+            message: Err(e),
+        } => {
             serde_json::json!({ "key": key, "error": e.to_string() })
         }
         BusEvent::Alive { key } => serde_json::json!({ "key": key, "liveliness": "alive" }),
@@ -68,10 +78,16 @@ pub fn json_line(event: &BusEvent) -> String {
 pub fn human_line(event: &BusEvent) -> String {
     const MAX_BODY: usize = 400;
     match event {
-        BusEvent::Message { key, message: Ok(env) } => {
+        BusEvent::Message {
+            key,
+            message: Ok(env),
+        } => {
             let mut body = env.body.to_string();
             if body.len() > MAX_BODY {
-                let cut = (0..=MAX_BODY).rev().find(|i| body.is_char_boundary(*i)).unwrap_or(0);
+                let cut = (0..=MAX_BODY)
+                    .rev()
+                    .find(|i| body.is_char_boundary(*i))
+                    .unwrap_or(0);
                 body.truncate(cut);
                 body.push_str(" …");
             }
@@ -82,7 +98,10 @@ pub fn human_line(event: &BusEvent) -> String {
                 instance = env.sender.instance,
             )
         }
-        BusEvent::Message { key, message: Err(e) } => format!("{key}  UNREADABLE: {e}"),
+        BusEvent::Message {
+            key,
+            message: Err(e),
+        } => format!("{key}  UNREADABLE: {e}"),
         BusEvent::Alive { key } => format!("{key}  ALIVE"),
         BusEvent::Gone { key } => format!("{key}  GONE"),
     }

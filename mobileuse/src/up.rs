@@ -36,13 +36,41 @@ struct ChildSpec {
 }
 
 const STACK: &[ChildSpec] = &[
-    ChildSpec { name: "device-bridge", binary: "mobileuse-device-bridge", args: &[] },
-    ChildSpec { name: "operator", binary: "mobileuse-operator", args: &[] },
-    ChildSpec { name: "action-reflector", binary: "mobileuse-reflector", args: &["--role", "action"] },
-    ChildSpec { name: "trajectory-reflector", binary: "mobileuse-reflector", args: &["--role", "trajectory"] },
-    ChildSpec { name: "global-reflector", binary: "mobileuse-reflector", args: &["--role", "global"] },
-    ChildSpec { name: "progressor", binary: "mobileuse-progressor", args: &[] },
-    ChildSpec { name: "explorer", binary: "mobileuse-explorer", args: &[] },
+    ChildSpec {
+        name: "device-bridge",
+        binary: "mobileuse-device-bridge",
+        args: &[],
+    },
+    ChildSpec {
+        name: "operator",
+        binary: "mobileuse-operator",
+        args: &[],
+    },
+    ChildSpec {
+        name: "action-reflector",
+        binary: "mobileuse-reflector",
+        args: &["--role", "action"],
+    },
+    ChildSpec {
+        name: "trajectory-reflector",
+        binary: "mobileuse-reflector",
+        args: &["--role", "trajectory"],
+    },
+    ChildSpec {
+        name: "global-reflector",
+        binary: "mobileuse-reflector",
+        args: &["--role", "global"],
+    },
+    ChildSpec {
+        name: "progressor",
+        binary: "mobileuse-progressor",
+        args: &[],
+    },
+    ChildSpec {
+        name: "explorer",
+        binary: "mobileuse-explorer",
+        args: &[],
+    },
 ];
 
 pub async fn run(common: &Common, args: UpArgs, shutdown: Shutdown) -> anyhow::Result<()> {

@@ -12,5 +12,12 @@ struct Args {
 #[tokio::main(flavor = "multi_thread")]
 async fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    mobileuse_runtime::start(Role::Progressor, &args.common, |_| Ok(()), mobileuse_runtime::print_common, mobileuse_progressor::run).await
+    mobileuse_runtime::start(
+        Role::Progressor,
+        &args.common,
+        |_| Ok(()),
+        mobileuse_runtime::print_common,
+        mobileuse_progressor::run,
+    )
+    .await
 }

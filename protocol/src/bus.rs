@@ -211,7 +211,11 @@ impl std::fmt::Debug for Bus {
 impl Bus {
     /// Opens the bus, retrying with backoff until the router answers. Race it against a
     /// shutdown signal: it does not give up on its own.
-    pub async fn open(config: &BusConfig, role: Role, instance: InstanceId) -> Result<Bus, BusError> {
+    pub async fn open(
+        config: &BusConfig,
+        role: Role,
+        instance: InstanceId,
+    ) -> Result<Bus, BusError> {
         let keys = Keys::new(&config.root)?;
         let zconfig = config.zenoh_config()?;
         let mut delay = Duration::from_millis(100);
@@ -221,7 +225,7 @@ impl Bus {
             match zenoh::open(zconfig.clone()).await {
                 Ok(session) => break session,
                 Err(e) => {
-                    if attempt == 1 || attempt % 10 == 0 {
+                    if attempt == 1 || attempt.is_multiple_of(10) {
                         warn!(
                             connect = ?config.connect,
                             "cannot reach the Zenoh router yet ({e}); retrying. Is the router \
@@ -336,21 +340,24 @@ impl Bus {
             .timeout(timeout)
             .await
             .map_err(zerr)?;
-        let first = tokio::time::timeout(timeout + Duration::from_millis(500), replies.recv_async())
-            .await
-            .ok()
-            .and_then(Result::ok);
+        let first =
+            tokio::time::timeout(timeout + Duration::from_millis(500), replies.recv_async())
+                .await
+                .ok()
+                .and_then(Result::ok);
         let Some(reply) = first else {
-            return Err(if started.elapsed() + Duration::from_millis(50) >= timeout {
-                QueryError::Timeout {
-                    key: key.to_owned(),
-                    timeout_ms: timeout.as_millis() as u64,
-                }
-            } else {
-                QueryError::NoService {
-                    key: key.to_owned(),
-                }
-            });
+            return Err(
+                if started.elapsed() + Duration::from_millis(50) >= timeout {
+                    QueryError::Timeout {
+                        key: key.to_owned(),
+                        timeout_ms: timeout.as_millis() as u64,
+                    }
+                } else {
+                    QueryError::NoService {
+                        key: key.to_owned(),
+                    }
+                },
+            );
         };
         match reply.result() {
             Ok(sample) => Ok(codec::decode::<Rep>(&sample.payload().to_bytes())?),
@@ -397,7 +404,9 @@ impl Bus {
                     let payload = query.payload().map(|p| p.to_bytes().into_owned());
                     let result = match payload.as_deref().map(codec::decode::<Req>) {
                         Some(Ok(request)) => handler(request).await,
-                        Some(Err(e)) => Err(ServiceError::new(ErrorCode::BadRequest, e.to_string())),
+                        Some(Err(e)) => {
+                            Err(ServiceError::new(ErrorCode::BadRequest, e.to_string()))
+                        }
                         None => Err(ServiceError::new(
                             ErrorCode::BadRequest,
                             format!("a {} query needs a payload", Req::KIND),

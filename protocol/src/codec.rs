@@ -90,7 +90,10 @@ pub enum DecodeError {
     )]
     UnsupportedVersion { major: u16, minor: u16 },
     #[error("expected a {expected:?} message, got {found:?}")]
-    WrongKind { expected: &'static str, found: String },
+    WrongKind {
+        expected: &'static str,
+        found: String,
+    },
     #[error("{trailing} unexpected bytes after the envelope")]
     TrailingBytes { trailing: usize },
 }
@@ -248,7 +251,10 @@ mod tests {
         env.schema.major = 2;
         let bytes = rmp_serde::to_vec_named(&env).unwrap();
         let err = decode::<Heartbeat>(&bytes).unwrap_err();
-        assert!(matches!(err, DecodeError::UnsupportedVersion { major: 2, .. }));
+        assert!(matches!(
+            err,
+            DecodeError::UnsupportedVersion { major: 2, .. }
+        ));
         assert!(err.to_string().contains("upgrade"));
     }
 

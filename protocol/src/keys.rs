@@ -88,7 +88,11 @@ impl Keys {
     /// `{root}/task/{task_id}/step/{n}/progress` — [`crate::ProgressRecord`], published by the
     /// operator with the progressor's summary or why it was skipped.
     pub fn progress(&self, task: &TaskId, step: u32) -> String {
-        format!("{}/task/{}/step/{step}/progress", self.root, task.key_chunk())
+        format!(
+            "{}/task/{}/step/{step}/progress",
+            self.root,
+            task.key_chunk()
+        )
     }
 
     /// `{root}/device/{serial}/info` — [`crate::DeviceInfo`], published and answered by the
@@ -134,7 +138,12 @@ impl Keys {
     /// `{root}/svc/{role}/{instance}` — queryable for one instance's work, declared by that
     /// service; the request and reply types depend on the role.
     pub fn service(&self, role: Role, instance: &InstanceId) -> String {
-        format!("{}/svc/{}/{}", self.root, role.as_str(), instance.key_chunk())
+        format!(
+            "{}/svc/{}/{}",
+            self.root,
+            role.as_str(),
+            instance.key_chunk()
+        )
     }
 
     /// `{root}/alive/{role}/{instance}` — liveliness token of every process.

@@ -19,7 +19,10 @@ pub mod pool;
 pub mod role;
 pub mod samples;
 
-pub use bus::{Bus, BusEvent, Watch, BusArgs, BusConfig, BusError, BusFile, Mode, QueryError, Service, Subscription};
+pub use bus::{
+    Bus, BusArgs, BusConfig, BusError, BusEvent, BusFile, Mode, QueryError, Service, Subscription,
+    Watch,
+};
 pub use codec::{decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender};
 pub use ids::{ActionId, DeviceSerial, FrameId, IdError, InstanceId, KnowledgeId, TaskId};
 pub use keys::Keys;

@@ -97,19 +97,43 @@ pub enum TerminateStatus {
 #[serde(tag = "action", rename_all = "snake_case")]
 pub enum Action {
     /// A key event: a name (`volume_up`, `KEYCODE_VOLUME_UP`) or a key code number.
-    Key { text: String },
-    Click { coordinate: Point },
-    LongPress { coordinate: Point, time_ms: u32 },
-    Swipe { coordinate: Point, coordinate2: Point },
-    Type { text: String },
+    Key {
+        text: String,
+    },
+    Click {
+        coordinate: Point,
+    },
+    LongPress {
+        coordinate: Point,
+        time_ms: u32,
+    },
+    Swipe {
+        coordinate: Point,
+        coordinate2: Point,
+    },
+    Type {
+        text: String,
+    },
     ClearText,
-    SystemButton { button: SystemButton },
+    SystemButton {
+        button: SystemButton,
+    },
     /// Open an app by its label ("Clock") or package name.
-    Open { text: String },
-    Wait { time_ms: u32 },
-    TakeNote { text: String },
-    Answer { text: String },
-    Terminate { status: TerminateStatus },
+    Open {
+        text: String,
+    },
+    Wait {
+        time_ms: u32,
+    },
+    TakeNote {
+        text: String,
+    },
+    Answer {
+        text: String,
+    },
+    Terminate {
+        status: TerminateStatus,
+    },
 }
 
 impl Action {
@@ -275,7 +299,9 @@ pub enum StepExecution {
     Executed,
     /// Handled by the operator itself (`take_note`, `answer`, `terminate`).
     Internal,
-    Failed { error: String },
+    Failed {
+        error: String,
+    },
 }
 
 /// One step of a task, published on `task/{task_id}/step/{n}`.

@@ -228,7 +228,10 @@ pub fn all() -> Vec<Sample> {
             },
         ),
         sample(
-            k.service(Role::ActionReflector, &InstanceId::new("ar-1").expect("valid")),
+            k.service(
+                Role::ActionReflector,
+                &InstanceId::new("ar-1").expect("valid"),
+            ),
             Role::Operator,
             ActionReflectionRequest {
                 task_id: task.clone(),
@@ -248,7 +251,10 @@ pub fn all() -> Vec<Sample> {
             },
         ),
         sample(
-            k.service(Role::TrajectoryReflector, &InstanceId::new("tr-1").expect("valid")),
+            k.service(
+                Role::TrajectoryReflector,
+                &InstanceId::new("tr-1").expect("valid"),
+            ),
             Role::Operator,
             TrajectoryReflectionRequest {
                 task_id: task.clone(),
@@ -264,7 +270,10 @@ pub fn all() -> Vec<Sample> {
             },
         ),
         sample(
-            k.service(Role::GlobalReflector, &InstanceId::new("gr-1").expect("valid")),
+            k.service(
+                Role::GlobalReflector,
+                &InstanceId::new("gr-1").expect("valid"),
+            ),
             Role::Operator,
             GlobalReflectionRequest {
                 task_id: task.clone(),

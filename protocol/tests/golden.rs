@@ -38,7 +38,10 @@ fn encodings_match_golden_files() {
             mismatched.push(sample.kind);
         }
     }
-    assert!(mismatched.is_empty(), "wire format changed for {mismatched:?}");
+    assert!(
+        mismatched.is_empty(),
+        "wire format changed for {mismatched:?}"
+    );
 }
 
 #[test]
@@ -47,10 +50,17 @@ fn golden_bytes_decode_with_named_fields() {
         let env = decode_dynamic(&sample.bytes).unwrap();
         assert_eq!(env.kind, sample.kind);
         assert_eq!(env.sender.instance.as_str(), "golden-1");
-        assert!(env.body.is_object(), "{} body is a map with named fields", sample.kind);
+        assert!(
+            env.body.is_object(),
+            "{} body is a map with named fields",
+            sample.kind
+        );
     }
     // Spot checks that the bytes hold field names, not positions.
-    let step = samples::all().into_iter().find(|s| s.kind == "task.step").unwrap();
+    let step = samples::all()
+        .into_iter()
+        .find(|s| s.kind == "task.step")
+        .unwrap();
     let body = decode_dynamic(&step.bytes).unwrap().body;
     assert_eq!(body["action"]["action"], "click");
     assert_eq!(body["action"]["coordinate"]["x"], 540);

@@ -4,7 +4,12 @@ use mobileuse_protocol::*;
 
 fn round_trip<T: Message + PartialEq + std::fmt::Debug>(bytes: &[u8]) {
     let env = decode::<T>(bytes).unwrap();
-    assert_eq!(encode(&env).unwrap(), bytes, "{} re-encodes identically", T::KIND);
+    assert_eq!(
+        encode(&env).unwrap(),
+        bytes,
+        "{} re-encodes identically",
+        T::KIND
+    );
 }
 
 #[test]
@@ -43,21 +48,42 @@ fn samples_round_trip_typed() {
 fn every_action_round_trips() {
     let p = Point { x: 1, y: 2 };
     let actions = vec![
-        Action::Key { text: "volume_up".into() },
+        Action::Key {
+            text: "volume_up".into(),
+        },
         Action::Click { coordinate: p },
-        Action::LongPress { coordinate: p, time_ms: 800 },
-        Action::Swipe { coordinate: p, coordinate2: Point { x: 3, y: 900 } },
-        Action::Type { text: "牛奶 & \"eggs\"".into() },
+        Action::LongPress {
+            coordinate: p,
+            time_ms: 800,
+        },
+        Action::Swipe {
+            coordinate: p,
+            coordinate2: Point { x: 3, y: 900 },
+        },
+        Action::Type {
+            text: "牛奶 & \"eggs\"".into(),
+        },
         Action::ClearText,
-        Action::SystemButton { button: SystemButton::Back },
-        Action::Open { text: "Clock".into() },
+        Action::SystemButton {
+            button: SystemButton::Back,
+        },
+        Action::Open {
+            text: "Clock".into(),
+        },
         Action::Wait { time_ms: 1000 },
-        Action::TakeNote { text: "price 3.50".into() },
+        Action::TakeNote {
+            text: "price 3.50".into(),
+        },
         Action::Answer { text: "42".into() },
-        Action::Terminate { status: TerminateStatus::Success },
+        Action::Terminate {
+            status: TerminateStatus::Success,
+        },
     ];
     assert_eq!(actions.len(), 12, "the paper's twelve actions");
-    let sender = Sender { role: Role::Operator, instance: InstanceId::new("op").unwrap() };
+    let sender = Sender {
+        role: Role::Operator,
+        instance: InstanceId::new("op").unwrap(),
+    };
     for action in actions {
         let record = ActionRequest {
             action_id: ActionId::random(),

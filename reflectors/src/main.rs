@@ -20,7 +20,13 @@ async fn main() -> anyhow::Result<()> {
         kind.level().role(),
         &args.common,
         |_| Ok(ReflectorConfig { kind }),
-        |common, config| format!("reflector = {:?}\n{}", config.kind, mobileuse_runtime::print_common(common, &())),
+        |common, config| {
+            format!(
+                "reflector = {:?}\n{}",
+                config.kind,
+                mobileuse_runtime::print_common(common, &())
+            )
+        },
         mobileuse_reflectors::run,
     )
     .await

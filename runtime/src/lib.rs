@@ -75,7 +75,10 @@ impl ConfigFile {
             Some(value) => value.clone().try_into().with_context(|| {
                 format!(
                     "[{name}] table of {}",
-                    self.path.as_deref().unwrap_or(Path::new("config")).display()
+                    self.path
+                        .as_deref()
+                        .unwrap_or(Path::new("config"))
+                        .display()
                 )
             }),
             None => Ok(T::default()),
@@ -101,8 +104,9 @@ impl CommonArgs {
         };
         let bus = self.bus.resolve(file.bus.as_ref());
         let instance = match &self.instance {
-            Some(name) => InstanceId::new(name.clone())
-                .with_context(|| format!("--instance {name:?}"))?,
+            Some(name) => {
+                InstanceId::new(name.clone()).with_context(|| format!("--instance {name:?}"))?
+            }
             None => default_instance(role),
         };
         Ok(Common {

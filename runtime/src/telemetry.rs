@@ -3,14 +3,22 @@
 
 use tracing_subscriber::EnvFilter;
 
-const NOISY: &[&str] = &["zenoh", "zenoh_transport", "zenoh_link_tcp", "hyper", "reqwest", "rustls"];
+const NOISY: &[&str] = &[
+    "zenoh",
+    "zenoh_transport",
+    "zenoh_link_tcp",
+    "hyper",
+    "reqwest",
+    "rustls",
+];
 
 /// Installs the global subscriber. Safe to call twice (the second call does nothing).
 pub fn init(json: bool) {
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         let mut filter = EnvFilter::new("info");
         for krate in NOISY {
-            filter = filter.add_directive(format!("{krate}=warn").parse().expect("valid directive"));
+            filter =
+                filter.add_directive(format!("{krate}=warn").parse().expect("valid directive"));
         }
         filter
     });

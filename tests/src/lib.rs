@@ -117,12 +117,20 @@ impl Proc {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .kill_on_drop(true);
-        let mut child = command.spawn().unwrap_or_else(|e| panic!("cannot start {binary}: {e}"));
+        let mut child = command
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {binary}: {e}"));
         let (tx, lines) = tokio::sync::mpsc::unbounded_channel();
         let name = format!("{binary} {}", args.join(" "));
         for stream in [
-            child.stdout.take().map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
-            child.stderr.take().map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
+            child
+                .stdout
+                .take()
+                .map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
+            child
+                .stderr
+                .take()
+                .map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
         ]
         .into_iter()
         .flatten()
@@ -162,7 +170,9 @@ impl Proc {
     pub async fn terminate(&mut self, seconds: u64) -> std::process::ExitStatus {
         mobileuse_runtime::process::terminate(self.pid());
         let what = format!("{} exiting after SIGTERM", self.name);
-        within(seconds, &what, self.child.wait()).await.expect("wait")
+        within(seconds, &what, self.child.wait())
+            .await
+            .expect("wait")
     }
 }
 
@@ -173,7 +183,11 @@ pub fn children_of(pid: u32) -> Vec<u32> {
         return out;
     };
     for entry in entries.flatten() {
-        let Some(child) = entry.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+        let Some(child) = entry
+            .file_name()
+            .to_str()
+            .and_then(|s| s.parse::<u32>().ok())
+        else {
             continue;
         };
         let Ok(stat) = std::fs::read_to_string(format!("/proc/{child}/stat")) else {
@@ -184,7 +198,10 @@ pub fn children_of(pid: u32) -> Vec<u32> {
             continue;
         };
         let fields: Vec<&str> = rest.split_whitespace().collect();
-        let (state, ppid) = (fields.first().copied(), fields.get(1).and_then(|p| p.parse::<u32>().ok()));
+        let (state, ppid) = (
+            fields.first().copied(),
+            fields.get(1).and_then(|p| p.parse::<u32>().ok()),
+        );
         if ppid == Some(pid) && state != Some("Z") {
             out.push(child);
         }
@@ -196,7 +213,9 @@ pub fn children_of(pid: u32) -> Vec<u32> {
 pub fn is_running(pid: u32) -> bool {
     std::fs::read_to_string(format!("/proc/{pid}/stat"))
         .map(|stat| {
-            let state = stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().next());
+            let state = stat
+                .rsplit_once(')')
+                .and_then(|(_, rest)| rest.split_whitespace().next());
             state != Some("Z")
         })
         .unwrap_or(false)

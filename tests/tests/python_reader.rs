@@ -34,7 +34,9 @@ async fn python_reads_every_kind_by_field_name() {
         .spawn()
         .expect("python starts");
     let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let ready = within(30, "python reader ready", lines.next_line()).await.unwrap();
+    let ready = within(30, "python reader ready", lines.next_line())
+        .await
+        .unwrap();
     assert_eq!(ready.as_deref(), Some("ready"));
 
     // Publish under a test root so the samples' own keys stay distinct and valid.
@@ -64,7 +66,11 @@ async fn python_reads_every_kind_by_field_name() {
     for sample in &samples {
         let py = &decoded[sample.kind];
         let rust = decode_dynamic(&sample.bytes).unwrap();
-        assert_eq!(py["body"], rust.body, "{}: Python and Rust read the same fields", sample.kind);
+        assert_eq!(
+            py["body"], rust.body,
+            "{}: Python and Rust read the same fields",
+            sample.kind
+        );
         assert_eq!(py["sender"]["role"], rust.sender.role.as_str());
         assert_eq!(py["sent_at_ms"], rust.sent_at_ms);
     }

@@ -24,7 +24,13 @@ async fn up_then_monitor_shows_every_role_and_sigterm_cleans_up() {
 
     let mut monitor = Proc::spawn(
         "mobileuse",
-        &["--connect", &endpoint, "monitor", "mobileuse/alive/**", "--json"],
+        &[
+            "--connect",
+            &endpoint,
+            "monitor",
+            "mobileuse/alive/**",
+            "--json",
+        ],
     );
     let mut alive = BTreeSet::new();
     within(30, "every role alive in the monitor", async {
@@ -36,7 +42,10 @@ async fn up_then_monitor_shows_every_role_and_sigterm_cleans_up() {
             if event["liveliness"] == "alive" {
                 let key = event["key"].as_str().unwrap();
                 let role = key.split('/').nth(2).unwrap().to_owned();
-                assert!(ROLES.contains(&role.as_str()), "unexpected role {role} in {key}");
+                assert!(
+                    ROLES.contains(&role.as_str()),
+                    "unexpected role {role} in {key}"
+                );
                 alive.insert(role);
             }
         }
@@ -44,10 +53,18 @@ async fn up_then_monitor_shows_every_role_and_sigterm_cleans_up() {
     .await;
 
     let children = children_of(up.pid());
-    assert_eq!(children.len(), ROLES.len(), "one child per role: {children:?}");
+    assert_eq!(
+        children.len(),
+        ROLES.len(),
+        "one child per role: {children:?}"
+    );
     let started = Instant::now();
     assert!(up.terminate(10).await.success(), "up exits cleanly");
-    assert!(started.elapsed() < Duration::from_secs(5), "stack stopped in {:?}", started.elapsed());
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "stack stopped in {:?}",
+        started.elapsed()
+    );
     for pid in children {
         assert!(!is_running(pid), "child {pid} left behind");
     }
@@ -99,7 +116,9 @@ async fn a_role_started_before_the_router_joins_when_it_comes_up() {
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let mut progressor = Proc::spawn("mobileuse-progressor", &["--connect", &endpoint]);
-    progressor.wait_for_line("cannot reach the Zenoh router", 20).await;
+    progressor
+        .wait_for_line("cannot reach the Zenoh router", 20)
+        .await;
     let mut up = Proc::spawn("mobileuse", &["up", "--router-listen", &endpoint]);
     progressor.wait_for_line("alive", 30).await;
     assert!(progressor.terminate(2).await.success());

@@ -34,7 +34,10 @@ async fn main() -> anyhow::Result<()> {
                     let note = note.clone();
                     async move {
                         tokio::time::sleep(delay).await;
-                        Ok(Heartbeat { seq: request.body.seq, note })
+                        Ok(Heartbeat {
+                            seq: request.body.seq,
+                            note,
+                        })
                     }
                 })
                 .await?;

@@ -1,0 +1,75 @@
+//! `mobileuse devices`: the phones the bridges serve, from their `device/*/info` queryables.
+
+use std::time::Duration;
+
+use mobileuse_protocol::{Bus, DeviceInfo, Heartbeat};
+
+#[derive(Debug, clap::Args)]
+pub struct DevicesArgs {
+    /// One JSON object per device instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to collect answers from bridges.
+    #[arg(long, default_value_t = 3000)]
+    pub timeout_ms: u64,
+}
+
+/// Asks every bridge for the info of every device it serves.
+pub async fn list(bus: &Bus, timeout: Duration) -> anyhow::Result<Vec<DeviceInfo>> {
+    let request = mobileuse_protocol::encode(&bus.envelope(Heartbeat {
+        seq: 0,
+        note: "mobileuse devices".into(),
+    }))?;
+    let replies = bus
+        .session()
+        .get(bus.keys().all_device_info())
+        .payload(request)
+        .timeout(timeout)
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot query device info: {e}"))?;
+    let mut devices = Vec::new();
+    while let Ok(reply) = replies.recv_async().await {
+        if let Ok(sample) = reply.result() {
+            match mobileuse_protocol::decode::<DeviceInfo>(&sample.payload().to_bytes()) {
+                Ok(env) => devices.push(env.body),
+                Err(e) => tracing::warn!(key = %sample.key_expr(), "unreadable device info: {e}"),
+            }
+        }
+    }
+    devices.sort_by(|a, b| a.serial.cmp(&b.serial));
+    devices.dedup_by(|a, b| a.serial == b.serial);
+    Ok(devices)
+}
+
+pub async fn run(bus: &Bus, args: DevicesArgs) -> anyhow::Result<()> {
+    let devices = list(bus, Duration::from_millis(args.timeout_ms)).await?;
+    if args.json {
+        for d in &devices {
+            println!("{}", serde_json::to_string(d)?);
+        }
+        return Ok(());
+    }
+    if devices.is_empty() {
+        eprintln!("no devices: is a device bridge running (`mobileuse-device-bridge`) and does `adb devices` list a phone?");
+        return Ok(());
+    }
+    println!(
+        "{:<24} {:<8} {:<20} {:<8} {:<10} {:<8} {:<14} {:<5} BRIDGE",
+        "SERIAL", "STATE", "MODEL", "ANDROID", "SCREEN", "DENSITY", "CAPTURE", "APPS"
+    );
+    for d in &devices {
+        println!(
+            "{:<24} {:<8} {:<20} {:<8} {:<10} {:<8} {:<14} {:<5} {}",
+            d.serial.as_str(),
+            format!("{:?}", d.state).to_lowercase(),
+            d.model,
+            format!("{} ({})", d.android_version, d.sdk),
+            format!("{}x{}", d.screen.width, d.screen.height),
+            d.density,
+            d.capture_method,
+            d.apps.iter().filter(|a| a.launch_activity.is_some()).count(),
+            d.bridge
+        );
+    }
+    Ok(())
+}
