@@ -34,6 +34,8 @@ pub enum Command {
     Monitor(monitor::MonitorArgs),
     /// Start a local stack: a Zenoh router and every role as a child process.
     Up(up::UpArgs),
+    /// Run only a Zenoh router (what `deploy/compose.yaml` runs as its `router` service).
+    Router(up::RouterArgs),
     /// List the phones the device bridges serve.
     Devices(devices::DevicesArgs),
     /// Run one action on a phone and print the outcome.
@@ -58,20 +60,27 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             monitor::run(&bus, args, shutdown).await?;
         }
         Command::Up(args) => up::run(&common, args, shutdown).await?,
+        Command::Router(args) => up::router(&common, args, shutdown).await?,
         Command::Devices(args) => {
             let bus = open(&common, &shutdown).await?;
-            let Some(bus) = bus else { return Ok(ExitCode::SUCCESS) };
+            let Some(bus) = bus else {
+                return Ok(ExitCode::SUCCESS);
+            };
             devices::run(&bus, args).await?;
         }
         Command::Act(args) => {
-            let Some(bus) = open(&common, &shutdown).await? else { return Ok(ExitCode::SUCCESS) };
+            let Some(bus) = open(&common, &shutdown).await? else {
+                return Ok(ExitCode::SUCCESS);
+            };
             let outcome = act::run(&bus, args).await?;
             if outcome.status != mobileuse_protocol::ActionStatus::Executed {
                 return Ok(ExitCode::FAILURE);
             }
         }
         Command::Screenshot(args) => {
-            let Some(bus) = open(&common, &shutdown).await? else { return Ok(ExitCode::SUCCESS) };
+            let Some(bus) = open(&common, &shutdown).await? else {
+                return Ok(ExitCode::SUCCESS);
+            };
             screenshot::run(&bus, args).await?;
         }
     }
@@ -79,7 +88,10 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 /// Opens the bus as the CLI; `None` when shutdown came first.
-async fn open(common: &mobileuse_runtime::Common, shutdown: &Shutdown) -> anyhow::Result<Option<Bus>> {
+async fn open(
+    common: &mobileuse_runtime::Common,
+    shutdown: &Shutdown,
+) -> anyhow::Result<Option<Bus>> {
     tokio::select! {
         bus = Bus::open(&common.bus, Role::Cli, common.instance.clone()) => Ok(Some(bus?)),
         () = shutdown.wait() => Ok(None),

@@ -28,6 +28,39 @@ pub struct UpArgs {
     pub grace_s: u64,
 }
 
+#[derive(Debug, clap::Args)]
+pub struct RouterArgs {
+    /// Where the router listens [default: tcp/0.0.0.0:7447].
+    #[arg(long = "router-listen")]
+    pub router_listen: Option<String>,
+}
+
+/// Runs a Zenoh router until shutdown.
+pub async fn router(common: &Common, args: RouterArgs, shutdown: Shutdown) -> anyhow::Result<()> {
+    let listen = args
+        .router_listen
+        .or_else(|| common.bus.listen.first().cloned())
+        .unwrap_or_else(|| "tcp/0.0.0.0:7447".to_owned());
+    let router = open_router(common, &listen).await?;
+    shutdown.wait().await;
+    let _ = tokio::time::timeout(Duration::from_secs(1), router.session().close()).await;
+    Ok(())
+}
+
+async fn open_router(common: &Common, listen: &str) -> anyhow::Result<Bus> {
+    let config = BusConfig {
+        mode: Mode::Router,
+        connect: Vec::new(),
+        listen: vec![listen.to_owned()],
+        ..common.bus.clone()
+    };
+    let router = Bus::open(&config, Role::Cli, common.instance.clone())
+        .await
+        .with_context(|| format!("cannot start the router on {listen}; is the port taken?"))?;
+    info!(%listen, "router up");
+    Ok(router)
+}
+
 /// One child of the stack: a display name, the binary, extra arguments.
 struct ChildSpec {
     name: &'static str,
@@ -97,16 +130,7 @@ pub async fn run(common: &Common, args: UpArgs, shutdown: Shutdown) -> anyhow::R
         }
     }
 
-    let router_config = BusConfig {
-        mode: Mode::Router,
-        connect: Vec::new(),
-        listen: vec![listen.clone()],
-        ..common.bus.clone()
-    };
-    let router = Bus::open(&router_config, Role::Cli, common.instance.clone())
-        .await
-        .with_context(|| format!("cannot start the router on {listen}; is the port taken?"))?;
-    info!(%listen, "router up");
+    let router = open_router(common, &listen).await?;
     let connect = listen.replace("0.0.0.0", "127.0.0.1");
 
     let mut children = Vec::new();

@@ -209,8 +209,9 @@ impl std::fmt::Debug for Bus {
 }
 
 impl Bus {
-    /// Opens the bus, retrying with backoff until the router answers. Race it against a
-    /// shutdown signal: it does not give up on its own.
+    /// Opens the bus. A peer or client retries with backoff until the router answers (race
+    /// it against a shutdown signal: it does not give up on its own); a router fails at once
+    /// when it cannot listen.
     pub async fn open(
         config: &BusConfig,
         role: Role,
@@ -224,6 +225,13 @@ impl Bus {
             attempt += 1;
             match zenoh::open(zconfig.clone()).await {
                 Ok(session) => break session,
+                // A router that cannot listen will not do better by waiting.
+                Err(e) if config.mode == Mode::Router => {
+                    return Err(BusError::Zenoh(format!(
+                        "cannot start a router listening on {:?}: {e}",
+                        config.listen
+                    )))
+                }
                 Err(e) => {
                     if attempt == 1 || attempt.is_multiple_of(10) {
                         warn!(

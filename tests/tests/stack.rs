@@ -124,3 +124,13 @@ async fn a_role_started_before_the_router_joins_when_it_comes_up() {
     assert!(progressor.terminate(2).await.success());
     assert!(up.terminate(10).await.success());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn up_on_a_taken_port_fails_with_a_clear_error() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcp/{}", taken.local_addr().unwrap());
+    let mut up = Proc::spawn("mobileuse", &["up", "--router-listen", &endpoint]);
+    up.wait_for_line("is the port taken?", 20).await;
+    let status = within(10, "up exits", up.child.wait()).await.unwrap();
+    assert!(!status.success());
+}
