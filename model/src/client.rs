@@ -1,0 +1,404 @@
+//! The OpenAI-compatible chat-completions client: one request, retries with backoff,
+//! clear errors, token usage and log-probabilities.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use mobileuse_protocol::messages::ModelUsage;
+use serde::Deserialize;
+use serde_json::{json, Value};
+use tracing::Instrument as _;
+
+use crate::chat::ChatMessage;
+use crate::confidence::{action_type_confidence, TokenLogprob};
+use crate::config::ModelConfig;
+use crate::error::ModelError;
+
+/// What one chat completion returned.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChatReply {
+    /// The assistant's text (`choices[0].message.content`).
+    pub text: String,
+    /// `choices[0].logprobs.content`, `None` when the server sent none.
+    pub logprobs: Option<Vec<TokenLogprob>>,
+    pub usage: ModelUsage,
+    pub finish_reason: Option<String>,
+    /// HTTP attempts this reply took (1 when the first one succeeded).
+    pub attempts: u32,
+}
+
+impl ChatReply {
+    /// Mean log-probability of the tokens that spell the action type in the tool call;
+    /// `None` without log-probabilities (treat as low confidence).
+    pub fn action_confidence(&self) -> Option<f64> {
+        self.logprobs.as_deref().and_then(action_type_confidence)
+    }
+}
+
+/// A client for one role's model. Cheap to share behind an `Arc`; one per role.
+#[derive(Debug)]
+pub struct ModelClient {
+    config: ModelConfig,
+    http: reqwest::Client,
+    endpoint: String,
+    warned_no_logprobs: AtomicBool,
+}
+
+#[derive(Deserialize)]
+struct CompletionResponse {
+    #[serde(default)]
+    model: Option<String>,
+    #[serde(default)]
+    choices: Vec<Choice>,
+    #[serde(default)]
+    usage: Option<Usage>,
+}
+
+#[derive(Deserialize)]
+struct Choice {
+    #[serde(default)]
+    message: Option<ResponseMessage>,
+    #[serde(default)]
+    logprobs: Option<ChoiceLogprobs>,
+    #[serde(default)]
+    finish_reason: Option<String>,
+}
+
+#[derive(Deserialize)]
+struct ResponseMessage {
+    #[serde(default)]
+    content: Option<String>,
+    #[serde(default)]
+    tool_calls: Option<Vec<Value>>,
+}
+
+#[derive(Deserialize)]
+struct ChoiceLogprobs {
+    #[serde(default)]
+    content: Option<Vec<TokenLogprob>>,
+}
+
+#[derive(Deserialize)]
+struct Usage {
+    #[serde(default)]
+    prompt_tokens: Option<u32>,
+    #[serde(default)]
+    completion_tokens: Option<u32>,
+}
+
+/// One failed attempt and the server's `Retry-After`, if any.
+struct AttemptError {
+    error: ModelError,
+    retry_after_ms: Option<u64>,
+}
+
+impl From<ModelError> for AttemptError {
+    fn from(error: ModelError) -> Self {
+        Self {
+            error,
+            retry_after_ms: None,
+        }
+    }
+}
+
+const BODY_SNIPPET_CHARS: usize = 400;
+
+fn snippet(body: &str) -> String {
+    let trimmed = body.trim();
+    if trimmed.chars().count() > BODY_SNIPPET_CHARS {
+        let cut: String = trimmed.chars().take(BODY_SNIPPET_CHARS).collect();
+        format!("{cut}...")
+    } else {
+        trimmed.to_string()
+    }
+}
+
+impl ModelClient {
+    pub fn new(config: ModelConfig) -> Result<Self, ModelError> {
+        let base = config.base_url.trim().trim_end_matches('/');
+        if !(base.starts_with("http://") || base.starts_with("https://")) {
+            return Err(ModelError::Config(format!(
+                "model URL `{}` must start with http:// or https:// (set MOBILEUSE_MODEL_URL, e.g. http://127.0.0.1:8000/v1)",
+                config.base_url
+            )));
+        }
+        if config.model.trim().is_empty() {
+            return Err(ModelError::Config(
+                "no model name: set MOBILEUSE_MODEL (e.g. Qwen/Qwen2.5-VL-7B-Instruct)".to_string(),
+            ));
+        }
+        let endpoint = format!("{base}/chat/completions");
+        let http = reqwest::Client::builder()
+            .timeout(Duration::from_millis(config.timeout_ms.max(1)))
+            .connect_timeout(Duration::from_millis(config.timeout_ms.clamp(1, 10_000)))
+            .build()
+            .map_err(|e| ModelError::Config(format!("cannot build the HTTP client: {e}")))?;
+        Ok(Self {
+            config,
+            http,
+            endpoint,
+            warned_no_logprobs: AtomicBool::new(false),
+        })
+    }
+
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    /// The full chat-completions URL this client posts to.
+    pub fn endpoint(&self) -> &str {
+        &self.endpoint
+    }
+
+    /// The JSON body sent for these messages.
+    pub fn request_body(&self, messages: &[ChatMessage]) -> Value {
+        let mut body = json!({
+            "model": self.config.model,
+            "messages": messages,
+            "temperature": self.config.temperature,
+            "stream": false,
+        });
+        if let Some(max_tokens) = self.config.max_tokens {
+            body["max_tokens"] = json!(max_tokens);
+        }
+        if self.config.logprobs {
+            body["logprobs"] = json!(true);
+            if let Some(top) = self.config.top_logprobs {
+                body["top_logprobs"] = json!(top);
+            }
+        }
+        body
+    }
+
+    /// One chat completion, retried on 429, 5xx, timeouts and connection errors with
+    /// exponential backoff (a `Retry-After` header wins), at most `max_retries` times.
+    pub async fn chat(&self, messages: &[ChatMessage]) -> Result<ChatReply, ModelError> {
+        let span = tracing::info_span!(
+            "gen_ai.chat",
+            "gen_ai.operation.name" = "chat",
+            "gen_ai.request.model" = %self.config.model,
+            "gen_ai.request.temperature" = f64::from(self.config.temperature),
+            "server.address" = %self.config.base_url,
+            "gen_ai.response.model" = tracing::field::Empty,
+            "gen_ai.usage.input_tokens" = tracing::field::Empty,
+            "gen_ai.usage.output_tokens" = tracing::field::Empty,
+        );
+        self.chat_inner(messages).instrument(span).await
+    }
+
+    async fn chat_inner(&self, messages: &[ChatMessage]) -> Result<ChatReply, ModelError> {
+        let body = self.request_body(messages);
+        let attempts_max = self.config.max_retries.saturating_add(1);
+        let mut attempt = 0u32;
+        loop {
+            attempt += 1;
+            match self.attempt(&body).await {
+                Ok(mut reply) => {
+                    reply.attempts = attempt;
+                    let span = tracing::Span::current();
+                    span.record("gen_ai.response.model", reply.usage.model.as_str());
+                    span.record("gen_ai.usage.input_tokens", reply.usage.prompt_tokens);
+                    span.record("gen_ai.usage.output_tokens", reply.usage.completion_tokens);
+                    tracing::debug!(
+                        "gen_ai.usage.input_tokens" = reply.usage.prompt_tokens,
+                        "gen_ai.usage.output_tokens" = reply.usage.completion_tokens,
+                        attempts = attempt,
+                        "model replied"
+                    );
+                    if self.config.logprobs && reply.logprobs.is_none() {
+                        self.warn_no_logprobs();
+                    }
+                    return Ok(reply);
+                }
+                Err(failed) => {
+                    let retry = failed.error.is_transient() && attempt < attempts_max;
+                    if !retry {
+                        return Err(with_attempts(failed.error, attempt));
+                    }
+                    let backoff = self.backoff_ms(attempt, failed.retry_after_ms);
+                    tracing::warn!(
+                        attempt,
+                        backoff_ms = backoff,
+                        error = %failed.error,
+                        "model call failed, retrying"
+                    );
+                    tokio::time::sleep(Duration::from_millis(backoff)).await;
+                }
+            }
+        }
+    }
+
+    fn backoff_ms(&self, attempt: u32, retry_after_ms: Option<u64>) -> u64 {
+        let exp = self
+            .config
+            .backoff_ms
+            .saturating_mul(1u64 << (attempt.saturating_sub(1)).min(20));
+        retry_after_ms
+            .unwrap_or(exp)
+            .min(self.config.max_backoff_ms)
+    }
+
+    fn warn_no_logprobs(&self) {
+        if !self.warned_no_logprobs.swap(true, Ordering::Relaxed) {
+            tracing::warn!(
+                "gen_ai.request.model" = %self.config.model,
+                "the model server returned no log-probabilities: every step counts as low confidence (the action reflector runs each step); warned once"
+            );
+        }
+    }
+
+    async fn attempt(&self, body: &Value) -> Result<ChatReply, AttemptError> {
+        let url = &self.endpoint;
+        let mut request = self.http.post(url).json(body);
+        if let Some(key) = &self.config.api_key {
+            request = request.bearer_auth(key.expose());
+        }
+        let response = request.send().await.map_err(|e| self.transport(e))?;
+        let status = response.status();
+        if !status.is_success() {
+            let retry_after_ms = response
+                .headers()
+                .get(reqwest::header::RETRY_AFTER)
+                .and_then(|v| v.to_str().ok())
+                .and_then(|v| v.trim().parse::<f64>().ok())
+                .filter(|s| s.is_finite() && *s >= 0.0)
+                .map(|s| (s * 1000.0) as u64);
+            let text = response.text().await.unwrap_or_default();
+            let body = snippet(&text);
+            let error = match status.as_u16() {
+                401 => ModelError::Unauthorized {
+                    url: url.clone(),
+                    body,
+                },
+                403 => ModelError::Forbidden {
+                    url: url.clone(),
+                    model: self.config.model.clone(),
+                    body,
+                },
+                404 => ModelError::ModelNotFound {
+                    model: self.config.model.clone(),
+                    url: url.clone(),
+                    body,
+                },
+                code => ModelError::Http {
+                    url: url.clone(),
+                    status: code,
+                    attempts: 1,
+                    body,
+                },
+            };
+            return Err(AttemptError {
+                error,
+                retry_after_ms,
+            });
+        }
+        let bytes = response.bytes().await.map_err(|e| self.transport(e))?;
+        let parsed: CompletionResponse = serde_json::from_slice(&bytes).map_err(|e| {
+            ModelError::InvalidResponse {
+                url: url.clone(),
+                detail: format!("{e}; body starts: {}", snippet(&String::from_utf8_lossy(&bytes))),
+            }
+        })?;
+        self.reply_from(parsed).map_err(AttemptError::from)
+    }
+
+    fn reply_from(&self, parsed: CompletionResponse) -> Result<ChatReply, ModelError> {
+        let Some(choice) = parsed.choices.into_iter().next() else {
+            return Err(ModelError::InvalidResponse {
+                url: self.endpoint.clone(),
+                detail: "no choices in the reply".to_string(),
+            });
+        };
+        let message = choice.message.unwrap_or(ResponseMessage {
+            content: None,
+            tool_calls: None,
+        });
+        let mut text = message.content.unwrap_or_default();
+        // A server that parses tool calls itself (e.g. vLLM with a tool parser) moves them
+        // out of the content; put them back in the format the parser reads.
+        if let Some(calls) = message.tool_calls {
+            for call in calls {
+                let function = call.get("function").cloned().unwrap_or(Value::Null);
+                let name = function.get("name").and_then(Value::as_str).unwrap_or("mobile_use");
+                let arguments = match function.get("arguments") {
+                    Some(Value::String(s)) => s.clone(),
+                    Some(other) => other.to_string(),
+                    None => "{}".to_string(),
+                };
+                text.push_str(&format!(
+                    "\n<tool_call>\n{{\"name\": {}, \"arguments\": {arguments}}}\n</tool_call>",
+                    Value::String(name.to_string())
+                ));
+            }
+        }
+        let usage = parsed.usage.unwrap_or(Usage {
+            prompt_tokens: None,
+            completion_tokens: None,
+        });
+        Ok(ChatReply {
+            text,
+            logprobs: choice
+                .logprobs
+                .and_then(|l| l.content)
+                .filter(|c| !c.is_empty()),
+            usage: ModelUsage {
+                model: parsed.model.unwrap_or_else(|| self.config.model.clone()),
+                prompt_tokens: usage.prompt_tokens.unwrap_or(0),
+                completion_tokens: usage.completion_tokens.unwrap_or(0),
+            },
+            finish_reason: choice.finish_reason,
+            attempts: 1,
+        })
+    }
+
+    fn transport(&self, e: reqwest::Error) -> AttemptError {
+        let url = self.endpoint.clone();
+        let error = if e.is_timeout() {
+            ModelError::Timeout {
+                url,
+                timeout_ms: self.config.timeout_ms,
+                attempts: 1,
+            }
+        } else {
+            let mut detail = e.to_string();
+            let mut source = std::error::Error::source(&e);
+            while let Some(s) = source {
+                detail.push_str(": ");
+                detail.push_str(&s.to_string());
+                source = s.source();
+            }
+            ModelError::Connect {
+                url,
+                attempts: 1,
+                detail,
+            }
+        };
+        error.into()
+    }
+}
+
+fn with_attempts(error: ModelError, n: u32) -> ModelError {
+    match error {
+        ModelError::Http {
+            url, status, body, ..
+        } => ModelError::Http {
+            url,
+            status,
+            attempts: n,
+            body,
+        },
+        ModelError::Timeout {
+            url, timeout_ms, ..
+        } => ModelError::Timeout {
+            url,
+            timeout_ms,
+            attempts: n,
+        },
+        ModelError::Connect { url, detail, .. } => ModelError::Connect {
+            url,
+            attempts: n,
+            detail,
+        },
+        other => other,
+    }
+}

@@ -1,0 +1,200 @@
+//! The operator's confidence in an action: the mean log-probability of the tokens that
+//! spell the action type's value inside the tool call (e.g. the tokens covering `click` in
+//! `"action": "click"`), found by aligning the tokens' text offsets with the reply.
+
+use std::ops::Range;
+
+use serde::{Deserialize, Serialize};
+
+use crate::repair::balanced_end;
+
+/// One generated token with its log-probability (`choices[0].logprobs.content[]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TokenLogprob {
+    pub token: String,
+    pub logprob: f64,
+    /// The token's UTF-8 bytes when the server sent them (a token may be part of a
+    /// multi-byte character, then `token` alone cannot be concatenated faithfully).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bytes: Option<Vec<u8>>,
+}
+
+/// The byte range of the action type's value (between its quotes) in `text`, taken from the
+/// first tool call, so an earlier mention of the same word in the thought does not count.
+pub fn action_type_span(text: &str) -> Option<Range<usize>> {
+    let bytes = text.as_bytes();
+    let lower = text.to_ascii_lowercase();
+    let call = lower
+        .find("<tool_call>")
+        .or_else(|| {
+            // A bare object: the first `{` whose object mentions `action`.
+            let mut from = 0;
+            while let Some(rel) = lower[from..].find('{') {
+                let start = from + rel;
+                let end = balanced_end(text, start).unwrap_or(text.len());
+                if lower[start..end].contains("action") {
+                    return Some(start);
+                }
+                from = start + 1;
+            }
+            None
+        })?;
+    let mut search = call;
+    loop {
+        let rel = lower[search..].find("action")?;
+        let key_start = search + rel;
+        let key_end = key_start + "action".len();
+        search = key_end;
+        // The key must be quoted (or bare) and followed by `:`; `action_type` is a key too.
+        let mut i = key_end;
+        if lower[i..].starts_with("_type") {
+            i += "_type".len();
+        }
+        if i < bytes.len() && (bytes[i] == b'"' || bytes[i] == b'\'') {
+            i += 1;
+        }
+        while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i >= bytes.len() || bytes[i] != b':' {
+            continue;
+        }
+        i += 1;
+        while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let quoted = i < bytes.len() && (bytes[i] == b'"' || bytes[i] == b'\'');
+        let value_start = if quoted { i + 1 } else { i };
+        let mut end = value_start;
+        while end < bytes.len() {
+            let c = bytes[end];
+            let stop = if quoted {
+                c == bytes[i]
+            } else {
+                !(c.is_ascii_alphanumeric() || c == b'_')
+            };
+            if stop {
+                break;
+            }
+            end += 1;
+        }
+        if end > value_start {
+            return Some(value_start..end);
+        }
+        return None;
+    }
+}
+
+/// Mean log-probability of the tokens overlapping the action type's value. `None` when the
+/// tokens do not contain a tool call with an action (e.g. the server sent no logprobs).
+pub fn action_type_confidence(tokens: &[TokenLogprob]) -> Option<f64> {
+    if tokens.is_empty() {
+        return None;
+    }
+    let mut joined: Vec<u8> = Vec::new();
+    let mut offsets = Vec::with_capacity(tokens.len());
+    for t in tokens {
+        let start = joined.len();
+        match &t.bytes {
+            Some(b) => joined.extend_from_slice(b),
+            None => joined.extend_from_slice(t.token.as_bytes()),
+        }
+        offsets.push(start..joined.len());
+    }
+    let text = String::from_utf8_lossy(&joined);
+    // Lossy decoding may change lengths only where bytes were invalid; the action value is
+    // ASCII and found in the valid text, so recompute offsets on the lossy text if needed.
+    let span = if text.len() == joined.len() {
+        action_type_span(&text)?
+    } else {
+        return action_type_confidence(
+            &tokens
+                .iter()
+                .map(|t| TokenLogprob {
+                    token: t.token.clone(),
+                    logprob: t.logprob,
+                    bytes: None,
+                })
+                .collect::<Vec<_>>(),
+        );
+    };
+    let covering: Vec<f64> = tokens
+        .iter()
+        .zip(&offsets)
+        .filter(|(_, r)| r.start < span.end && r.end > span.start)
+        .map(|(t, _)| t.logprob)
+        .collect();
+    if covering.is_empty() {
+        return None;
+    }
+    Some(covering.iter().sum::<f64>() / covering.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn toks(parts: &[(&str, f64)]) -> Vec<TokenLogprob> {
+        parts
+            .iter()
+            .map(|(t, l)| TokenLogprob {
+                token: t.to_string(),
+                logprob: *l,
+                bytes: None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn span_skips_the_word_in_the_thought() {
+        let text = "Thought: I will click the button.\nAction: click it\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [1, 2]}}\n</tool_call>";
+        let span = action_type_span(text).unwrap();
+        assert_eq!(&text[span.clone()], "click");
+        assert!(span.start > text.find("<tool_call>").unwrap());
+    }
+
+    #[test]
+    fn tokens_split_inside_the_value_are_all_counted() {
+        let tokens = toks(&[
+            ("Thought", -0.1),
+            (": click", -0.1),
+            (" it", -0.1),
+            ("\n<tool_call>", -0.1),
+            ("{\"", -0.1),
+            ("name", -0.1),
+            ("\": \"", -0.1),
+            ("mobile_use", -0.1),
+            ("\", \"", -0.1),
+            ("arguments", -0.1),
+            ("\": {\"", -0.1),
+            ("action", -0.1),
+            ("\":", -0.1),
+            (" \"", -0.1),
+            ("cl", -0.4),
+            ("ick", -0.2),
+            ("\",", -0.1),
+            (" \"coordinate\": [1, 2]}}", -0.1),
+            ("</tool_call>", -0.1),
+        ]);
+        let c = action_type_confidence(&tokens).unwrap();
+        assert!((c - (-0.3)).abs() < 1e-9, "{c}");
+    }
+
+    #[test]
+    fn a_token_straddling_the_quote_counts() {
+        let tokens = toks(&[
+            ("<tool_call>{\"action\": ", -0.1),
+            ("\"cl", -0.6),
+            ("ick\"", -0.2),
+            (", \"coordinate\": [1, 2]}</tool_call>", -0.1),
+        ]);
+        let c = action_type_confidence(&tokens).unwrap();
+        assert!((c - (-0.4)).abs() < 1e-9, "{c}");
+    }
+
+    #[test]
+    fn no_tool_call_gives_none() {
+        assert_eq!(action_type_confidence(&toks(&[("hello", -0.1)])), None);
+        assert_eq!(action_type_confidence(&[]), None);
+    }
+}

@@ -1,0 +1,224 @@
+//! Per-role model settings: where the server is, which model, how to retry, and which
+//! coordinate contract the model speaks.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+/// An API key. Its `Debug` and `Display` never show the secret, and it is never serialized,
+/// so it cannot reach a log line, a bus message or a saved run record by accident.
+#[derive(Clone, PartialEq, Eq, Deserialize)]
+#[serde(transparent)]
+pub struct ApiKey(String);
+
+impl ApiKey {
+    pub fn new(key: impl Into<String>) -> Self {
+        Self(key.into())
+    }
+
+    /// The secret itself, for the `Authorization` header only.
+    pub fn expose(&self) -> &str {
+        &self.0
+    }
+
+    /// A masked form for `--print-config`: the last four characters at most.
+    pub fn masked(&self) -> String {
+        let tail: String = if self.0.chars().count() > 12 {
+            let n = self.0.chars().count();
+            self.0.chars().skip(n - 4).collect()
+        } else {
+            String::new()
+        };
+        format!("***{tail}")
+    }
+}
+
+impl fmt::Debug for ApiKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "ApiKey({})", self.masked())
+    }
+}
+
+impl fmt::Display for ApiKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.masked())
+    }
+}
+
+/// How a model family writes coordinates (DESIGN.md section 5). See
+/// [`crate::coords::CoordinateContract`] for the mapping itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ModelFamily {
+    /// Qwen2.5-VL: absolute pixels in the `smart_resize`d image (factor 28).
+    #[serde(rename = "qwen2.5-vl", alias = "qwen2_5_vl", alias = "qwen25vl")]
+    Qwen25Vl,
+    /// Qwen3-VL: relative coordinates 0..=999 on both axes.
+    #[serde(rename = "qwen3-vl", alias = "qwen3_vl", alias = "qwen3vl")]
+    Qwen3Vl,
+    /// Normalized 0..=1000 on both axes (UI-TARS style and many others).
+    #[serde(rename = "normalized-1000", alias = "normalized_1000", alias = "normalized")]
+    Normalized1000,
+    /// Plain device pixels of the screenshot as sent.
+    #[serde(rename = "pixels")]
+    Pixels,
+}
+
+impl ModelFamily {
+    pub const ALL: [ModelFamily; 4] = [
+        ModelFamily::Qwen25Vl,
+        ModelFamily::Qwen3Vl,
+        ModelFamily::Normalized1000,
+        ModelFamily::Pixels,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModelFamily::Qwen25Vl => "qwen2.5-vl",
+            ModelFamily::Qwen3Vl => "qwen3-vl",
+            ModelFamily::Normalized1000 => "normalized-1000",
+            ModelFamily::Pixels => "pixels",
+        }
+    }
+}
+
+impl fmt::Display for ModelFamily {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for ModelFamily {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let norm: String = s
+            .trim()
+            .to_ascii_lowercase()
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .collect();
+        match norm.as_str() {
+            "qwen25vl" => Ok(ModelFamily::Qwen25Vl),
+            "qwen3vl" => Ok(ModelFamily::Qwen3Vl),
+            "normalized1000" | "normalized" | "norm1000" => Ok(ModelFamily::Normalized1000),
+            "pixels" | "pixel" | "absolute" => Ok(ModelFamily::Pixels),
+            _ => Err(format!(
+                "unknown model family `{s}`: expected one of qwen2.5-vl, qwen3-vl, normalized-1000, pixels"
+            )),
+        }
+    }
+}
+
+/// One role's model: an OpenAI-compatible chat-completions endpoint and how to call it.
+///
+/// `base_url` is the API root that `/chat/completions` is appended to, e.g.
+/// `http://127.0.0.1:8000/v1` (vLLM, SGLang), `http://127.0.0.1:11434/v1` (Ollama),
+/// `https://dashscope.aliyuncs.com/compatible-mode/v1`.
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelConfig {
+    pub base_url: String,
+    /// Sent as `Authorization: Bearer ...`; never serialized, masked in `Debug`.
+    #[serde(skip_serializing)]
+    pub api_key: Option<ApiKey>,
+    pub model: String,
+    pub temperature: f32,
+    pub max_tokens: Option<u32>,
+    /// Deadline of one HTTP attempt, connection to last byte.
+    pub timeout_ms: u64,
+    /// Extra attempts after the first on 429, 5xx, timeouts and connection errors.
+    pub max_retries: u32,
+    /// First backoff; doubled on each retry (a server's `Retry-After` wins when present).
+    pub backoff_ms: u64,
+    /// Upper bound of one backoff sleep, `Retry-After` included.
+    pub max_backoff_ms: u64,
+    /// Ask for log-probabilities (needed for the operator's confidence).
+    pub logprobs: bool,
+    /// `top_logprobs` sent with `logprobs: true`; `None` leaves the field out (some servers
+    /// reject it, some require at least 1).
+    pub top_logprobs: Option<u8>,
+    /// The coordinate contract of the model behind this endpoint.
+    pub family: ModelFamily,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            base_url: "http://127.0.0.1:8000/v1".to_string(),
+            api_key: None,
+            model: String::new(),
+            temperature: 0.0,
+            max_tokens: Some(1024),
+            timeout_ms: 120_000,
+            max_retries: 3,
+            backoff_ms: 500,
+            max_backoff_ms: 30_000,
+            logprobs: true,
+            top_logprobs: Some(1),
+            family: ModelFamily::Qwen25Vl,
+        }
+    }
+}
+
+impl ModelConfig {
+    /// A config with the defaults for everything but the endpoint and the model name.
+    pub fn new(base_url: impl Into<String>, model: impl Into<String>) -> Self {
+        Self {
+            base_url: base_url.into(),
+            model: model.into(),
+            ..Self::default()
+        }
+    }
+}
+
+impl fmt::Debug for ModelConfig {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ModelConfig")
+            .field("base_url", &self.base_url)
+            .field("api_key", &self.api_key.as_ref().map(ApiKey::masked))
+            .field("model", &self.model)
+            .field("temperature", &self.temperature)
+            .field("max_tokens", &self.max_tokens)
+            .field("timeout_ms", &self.timeout_ms)
+            .field("max_retries", &self.max_retries)
+            .field("backoff_ms", &self.backoff_ms)
+            .field("max_backoff_ms", &self.max_backoff_ms)
+            .field("logprobs", &self.logprobs)
+            .field("top_logprobs", &self.top_logprobs)
+            .field("family", &self.family)
+            .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn debug_masks_the_api_key() {
+        let mut config = ModelConfig::new("http://x/v1", "m");
+        config.api_key = Some(ApiKey::new("sk-live-secret-123456789"));
+        let shown = format!("{config:?} {}", config.api_key.as_ref().map(|k| k.to_string()).unwrap_or_default());
+        assert!(!shown.contains("sk-live-secret"), "{shown}");
+        assert!(shown.contains("***6789"), "{shown}");
+        let json = serde_json::to_string(&config).unwrap();
+        assert!(!json.contains("secret"), "{json}");
+    }
+
+    #[test]
+    fn families_parse_from_common_spellings() {
+        for (text, family) in [
+            ("qwen2.5-vl", ModelFamily::Qwen25Vl),
+            ("Qwen2_5_VL", ModelFamily::Qwen25Vl),
+            ("qwen3-vl", ModelFamily::Qwen3Vl),
+            ("normalized-1000", ModelFamily::Normalized1000),
+            ("pixels", ModelFamily::Pixels),
+        ] {
+            assert_eq!(text.parse::<ModelFamily>().unwrap(), family);
+        }
+        assert!("llava".parse::<ModelFamily>().is_err());
+        let parsed: ModelFamily = serde_json::from_str("\"qwen3-vl\"").unwrap();
+        assert_eq!(parsed, ModelFamily::Qwen3Vl);
+    }
+}

@@ -1,0 +1,325 @@
+//! Coordinate contracts: how each model family writes a point, and the mapping between that
+//! model space and device pixels in both directions.
+//!
+//! `device = coordinate / model_space_size * screen_size`, rounded and clamped into the
+//! screen. The reverse (`device -> model`) is used to show past actions to the model in its
+//! own coordinates.
+
+use mobileuse_protocol::messages::{Action, Point, Size};
+use serde::{Deserialize, Serialize};
+
+use crate::config::ModelFamily;
+use crate::error::ModelError;
+
+/// Qwen2.5-VL's patch factor: each side of the resized image is a multiple of this.
+pub const QWEN25_FACTOR: u32 = 28;
+/// Qwen2.5-VL's default lower bound on the resized image's area.
+pub const QWEN25_MIN_PIXELS: u64 = 4 * 28 * 28;
+/// Qwen2.5-VL's default upper bound on the resized image's area.
+pub const QWEN25_MAX_PIXELS: u64 = 16384 * 28 * 28;
+/// The reference implementation refuses images more elongated than this.
+pub const QWEN25_MAX_RATIO: f64 = 200.0;
+
+/// A point as the model wrote it (model-space units, possibly fractional).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModelPoint {
+    pub x: f64,
+    pub y: f64,
+}
+
+impl ModelPoint {
+    pub fn new(x: f64, y: f64) -> Self {
+        Self { x, y }
+    }
+}
+
+/// The width and height of the space the model's coordinates live in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModelSpace {
+    pub width: u32,
+    pub height: u32,
+}
+
+/// The action as the model meant it: [`Action`] with model-space coordinates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "action", rename_all = "snake_case")]
+pub enum ModelAction {
+    Key { text: String },
+    Click { coordinate: ModelPoint },
+    LongPress { coordinate: ModelPoint, time_ms: u32 },
+    Swipe { coordinate: ModelPoint, coordinate2: ModelPoint },
+    Type { text: String },
+    ClearText,
+    SystemButton { button: mobileuse_protocol::messages::SystemButton },
+    Open { text: String },
+    Wait { time_ms: u32 },
+    TakeNote { text: String },
+    Answer { text: String },
+    Terminate { status: mobileuse_protocol::messages::TerminateStatus },
+}
+
+impl ModelAction {
+    /// The canonical action type (`click`, `long_press`, ...), as in [`Action::name`].
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModelAction::Key { .. } => "key",
+            ModelAction::Click { .. } => "click",
+            ModelAction::LongPress { .. } => "long_press",
+            ModelAction::Swipe { .. } => "swipe",
+            ModelAction::Type { .. } => "type",
+            ModelAction::ClearText => "clear_text",
+            ModelAction::SystemButton { .. } => "system_button",
+            ModelAction::Open { .. } => "open",
+            ModelAction::Wait { .. } => "wait",
+            ModelAction::TakeNote { .. } => "take_note",
+            ModelAction::Answer { .. } => "answer",
+            ModelAction::Terminate { .. } => "terminate",
+        }
+    }
+}
+
+/// Qwen2.5-VL's `smart_resize`: the `(height, width)` the model sees an image of
+/// `height x width` at. Each side becomes a multiple of `factor` (rounded half to even, as
+/// Python's `round` does), then the area is scaled into `[min_pixels, max_pixels]` keeping
+/// the aspect ratio (flooring when scaling down, ceiling when scaling up).
+pub fn smart_resize(
+    height: u32,
+    width: u32,
+    factor: u32,
+    min_pixels: u64,
+    max_pixels: u64,
+) -> Result<(u32, u32), ModelError> {
+    if height == 0 || width == 0 || factor == 0 {
+        return Err(ModelError::Config(format!(
+            "smart_resize of a {width}x{height} image with factor {factor} is undefined"
+        )));
+    }
+    let (h, w, f) = (f64::from(height), f64::from(width), f64::from(factor));
+    if h.max(w) / h.min(w) > QWEN25_MAX_RATIO {
+        return Err(ModelError::Config(format!(
+            "a {width}x{height} image is more elongated than {QWEN25_MAX_RATIO}:1; Qwen2.5-VL refuses it"
+        )));
+    }
+    let round_by = |v: f64| (v / f).round_ties_even() * f;
+    let floor_by = |v: f64| (v / f).floor() * f;
+    let ceil_by = |v: f64| (v / f).ceil() * f;
+    let mut h_bar = f.max(round_by(h));
+    let mut w_bar = f.max(round_by(w));
+    if h_bar * w_bar > max_pixels as f64 {
+        let beta = ((h * w) / max_pixels as f64).sqrt();
+        h_bar = f.max(floor_by(h / beta));
+        w_bar = f.max(floor_by(w / beta));
+    } else if h_bar * w_bar < min_pixels as f64 {
+        let beta = (min_pixels as f64 / (h * w)).sqrt();
+        h_bar = ceil_by(h * beta);
+        w_bar = ceil_by(w * beta);
+    }
+    Ok((h_bar as u32, w_bar as u32))
+}
+
+/// One model family's coordinate contract on one screen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CoordinateContract {
+    pub family: ModelFamily,
+    /// The device screen (and the screenshot as captured), in pixels.
+    pub screen: Size,
+    /// The space the model's coordinates live in.
+    pub model_space: ModelSpace,
+}
+
+impl CoordinateContract {
+    pub fn new(family: ModelFamily, screen: Size) -> Result<Self, ModelError> {
+        if screen.width == 0 || screen.height == 0 {
+            return Err(ModelError::Config(format!(
+                "screen size {}x{} has a zero side",
+                screen.width, screen.height
+            )));
+        }
+        let model_space = match family {
+            ModelFamily::Qwen25Vl => {
+                let (height, width) = smart_resize(
+                    screen.height,
+                    screen.width,
+                    QWEN25_FACTOR,
+                    QWEN25_MIN_PIXELS,
+                    QWEN25_MAX_PIXELS,
+                )?;
+                ModelSpace { width, height }
+            }
+            // 0..=999 means a space 1000 units wide: 999 is the last unit, 500 the centre.
+            ModelFamily::Qwen3Vl | ModelFamily::Normalized1000 => ModelSpace {
+                width: 1000,
+                height: 1000,
+            },
+            ModelFamily::Pixels => ModelSpace {
+                width: screen.width,
+                height: screen.height,
+            },
+        };
+        Ok(Self {
+            family,
+            screen,
+            model_space,
+        })
+    }
+
+    /// The largest coordinate value the model may write on each axis.
+    pub fn model_max(&self) -> (f64, f64) {
+        match self.family {
+            ModelFamily::Normalized1000 => (1000.0, 1000.0),
+            ModelFamily::Qwen3Vl => (999.0, 999.0),
+            ModelFamily::Qwen25Vl | ModelFamily::Pixels => (
+                f64::from(self.model_space.width),
+                f64::from(self.model_space.height),
+            ),
+        }
+    }
+
+    /// The resolution stated to the model, e.g. `1092x2408`.
+    pub fn resolution(&self) -> String {
+        format!("{}x{}", self.model_space.width, self.model_space.height)
+    }
+
+    /// One sentence for the prompt saying how to write coordinates.
+    pub fn coordinate_rule(&self) -> String {
+        match self.family {
+            ModelFamily::Qwen25Vl | ModelFamily::Pixels => format!(
+                "The screenshot is {} pixels (width x height). Coordinates are absolute pixels in that image: x from 0 (left) to {} (right), y from 0 (top) to {} (bottom).",
+                self.resolution(),
+                self.model_space.width.saturating_sub(1),
+                self.model_space.height.saturating_sub(1)
+            ),
+            ModelFamily::Qwen3Vl => "Coordinates are relative: x and y each run from 0 (left/top edge) to 999 (right/bottom edge) whatever the screenshot's size.".to_string(),
+            ModelFamily::Normalized1000 => "Coordinates are normalized: x and y each run from 0 (left/top edge) to 1000 (right/bottom edge) whatever the screenshot's size.".to_string(),
+        }
+    }
+
+    /// Model space to device pixels, clamped into the screen.
+    pub fn to_device(&self, p: ModelPoint) -> Point {
+        let map = |v: f64, model: u32, screen: u32| -> i32 {
+            let scaled = v / f64::from(model) * f64::from(screen);
+            let max = f64::from(screen.saturating_sub(1));
+            let clamped = if scaled.is_finite() {
+                scaled.round().clamp(0.0, max)
+            } else {
+                0.0
+            };
+            clamped as i32
+        };
+        Point {
+            x: map(p.x, self.model_space.width, self.screen.width),
+            y: map(p.y, self.model_space.height, self.screen.height),
+        }
+    }
+
+    /// Device pixels to model space (rounded to whole model units, clamped to the range the
+    /// model may write).
+    pub fn to_model(&self, p: Point) -> ModelPoint {
+        let (max_x, max_y) = self.model_max();
+        let map = |v: i32, model: u32, screen: u32, max: f64| -> f64 {
+            (f64::from(v) / f64::from(screen) * f64::from(model))
+                .round()
+                .clamp(0.0, max)
+        };
+        ModelPoint {
+            x: map(p.x, self.model_space.width, self.screen.width, max_x),
+            y: map(p.y, self.model_space.height, self.screen.height, max_y),
+        }
+    }
+
+    /// Whether a model point lies in the model space, with a tolerance of 5% of each side
+    /// (models overshoot edges a little; those points are clamped).
+    pub fn accepts(&self, p: ModelPoint) -> bool {
+        let (max_x, max_y) = self.model_max();
+        let tol_x = max_x * 0.05;
+        let tol_y = max_y * 0.05;
+        p.x.is_finite()
+            && p.y.is_finite()
+            && p.x >= -tol_x
+            && p.y >= -tol_y
+            && p.x <= max_x + tol_x
+            && p.y <= max_y + tol_y
+    }
+
+    /// The action in device pixels.
+    pub fn to_device_action(&self, action: &ModelAction) -> Action {
+        match action.clone() {
+            ModelAction::Key { text } => Action::Key { text },
+            ModelAction::Click { coordinate } => Action::Click {
+                coordinate: self.to_device(coordinate),
+            },
+            ModelAction::LongPress {
+                coordinate,
+                time_ms,
+            } => Action::LongPress {
+                coordinate: self.to_device(coordinate),
+                time_ms,
+            },
+            ModelAction::Swipe {
+                coordinate,
+                coordinate2,
+            } => Action::Swipe {
+                coordinate: self.to_device(coordinate),
+                coordinate2: self.to_device(coordinate2),
+            },
+            ModelAction::Type { text } => Action::Type { text },
+            ModelAction::ClearText => Action::ClearText,
+            ModelAction::SystemButton { button } => Action::SystemButton { button },
+            ModelAction::Open { text } => Action::Open { text },
+            ModelAction::Wait { time_ms } => Action::Wait { time_ms },
+            ModelAction::TakeNote { text } => Action::TakeNote { text },
+            ModelAction::Answer { text } => Action::Answer { text },
+            ModelAction::Terminate { status } => Action::Terminate { status },
+        }
+    }
+
+    /// A device action in the model's coordinates (for showing history to the model).
+    pub fn to_model_action(&self, action: &Action) -> ModelAction {
+        match action.clone() {
+            Action::Key { text } => ModelAction::Key { text },
+            Action::Click { coordinate } => ModelAction::Click {
+                coordinate: self.to_model(coordinate),
+            },
+            Action::LongPress {
+                coordinate,
+                time_ms,
+            } => ModelAction::LongPress {
+                coordinate: self.to_model(coordinate),
+                time_ms,
+            },
+            Action::Swipe {
+                coordinate,
+                coordinate2,
+            } => ModelAction::Swipe {
+                coordinate: self.to_model(coordinate),
+                coordinate2: self.to_model(coordinate2),
+            },
+            Action::Type { text } => ModelAction::Type { text },
+            Action::ClearText => ModelAction::ClearText,
+            Action::SystemButton { button } => ModelAction::SystemButton { button },
+            Action::Open { text } => ModelAction::Open { text },
+            Action::Wait { time_ms } => ModelAction::Wait { time_ms },
+            Action::TakeNote { text } => ModelAction::TakeNote { text },
+            Action::Answer { text } => ModelAction::Answer { text },
+            Action::Terminate { status } => ModelAction::Terminate { status },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smart_resize_rounds_half_to_even_like_python() {
+        // 70 / 28 = 2.5 rounds to 2 (Python's round), 98 / 28 = 3.5 rounds to 4.
+        assert_eq!(smart_resize(98, 70, 28, 0, u64::MAX).unwrap(), (112, 56));
+        assert_eq!(smart_resize(14, 14, 28, 0, u64::MAX).unwrap(), (28, 28));
+    }
+
+    #[test]
+    fn smart_resize_refuses_degenerate_images() {
+        assert!(smart_resize(0, 10, 28, QWEN25_MIN_PIXELS, QWEN25_MAX_PIXELS).is_err());
+        assert!(smart_resize(10, 2100, 28, QWEN25_MIN_PIXELS, QWEN25_MAX_PIXELS).is_err());
+    }
+}

@@ -1,0 +1,161 @@
+//! The errors of this crate: [`ModelError`] for everything that goes wrong talking to a
+//! model, [`ParseError`] for a reply that is not a usable action.
+
+use mobileuse_protocol::messages::ModelUsage;
+
+/// Why a call to a model failed. Messages say what the user can do about it.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("model configuration: {0}")]
+    Config(String),
+    #[error("prompt template: {0}")]
+    Prompt(#[from] crate::prompts::PromptError),
+    #[error("{url} answered 401 Unauthorized: check MOBILEUSE_API_KEY (the key for this role's model server); server said: {body}")]
+    Unauthorized { url: String, body: String },
+    #[error("{url} answered 403 Forbidden: the API key is valid but may not use model `{model}`; server said: {body}")]
+    Forbidden {
+        url: String,
+        model: String,
+        body: String,
+    },
+    #[error("model `{model}` not served at {url} (404): check MOBILEUSE_MODEL and that MOBILEUSE_MODEL_URL is the API root ending in /v1; server said: {body}")]
+    ModelNotFound {
+        model: String,
+        url: String,
+        body: String,
+    },
+    #[error("{url} answered HTTP {status} after {attempts} attempt(s): {body}")]
+    Http {
+        url: String,
+        status: u16,
+        attempts: u32,
+        body: String,
+    },
+    #[error("{url} did not answer within {timeout_ms} ms ({attempts} attempt(s))")]
+    Timeout {
+        url: String,
+        timeout_ms: u64,
+        attempts: u32,
+    },
+    #[error("cannot reach {url} after {attempts} attempt(s): {detail}; is the model server running and MOBILEUSE_MODEL_URL right?")]
+    Connect {
+        url: String,
+        attempts: u32,
+        detail: String,
+    },
+    #[error("{url} sent a reply that is not an OpenAI chat completion: {detail}")]
+    InvalidResponse { url: String, detail: String },
+    #[error("the model's reply was still unusable after {attempts} attempt(s): {last_error}")]
+    Unparseable {
+        attempts: u32,
+        last_error: ParseError,
+        /// Every call's usage, so the tokens spent are still counted.
+        usage: Vec<ModelUsage>,
+        /// The last reply, for the run record.
+        last_reply: String,
+    },
+}
+
+impl ModelError {
+    /// Whether another attempt at the same request may succeed.
+    pub fn is_transient(&self) -> bool {
+        match self {
+            ModelError::Timeout { .. }
+            | ModelError::Connect { .. }
+            | ModelError::InvalidResponse { .. } => true,
+            ModelError::Http { status, .. } => *status == 429 || *status == 408 || *status >= 500,
+            _ => false,
+        }
+    }
+}
+
+/// Why a reply could not be turned into an action. [`ParseError::message_for_model`] is the
+/// text sent back to the model when it is asked again.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParseError {
+    #[error("the reply was empty")]
+    Empty,
+    #[error("the reply had no <tool_call> block")]
+    NoToolCall,
+    #[error("the tool call is not valid JSON: {detail}")]
+    InvalidJson { detail: String },
+    #[error("the tool call has no `action` argument")]
+    MissingAction,
+    #[error("unknown action `{found}`")]
+    UnknownAction { found: String },
+    #[error("action `{action}` needs `{field}`")]
+    MissingField {
+        action: &'static str,
+        field: &'static str,
+    },
+    #[error("action `{action}`: `{field}` is invalid: {detail}")]
+    InvalidField {
+        action: &'static str,
+        field: &'static str,
+        detail: String,
+    },
+    #[error("action `{action}`: coordinate ({x}, {y}) is outside the screen ({range})")]
+    CoordinateOutOfRange {
+        action: &'static str,
+        x: f64,
+        y: f64,
+        range: String,
+    },
+}
+
+/// The reply format, repeated in every correction so the model sees it next to its mistake.
+pub const REPLY_FORMAT: &str = "Thought: <your reasoning>\nAction: <one-line description>\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [x, y]}}\n</tool_call>";
+
+impl ParseError {
+    /// A short stable name of the kind of error (used by the parser corpus).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ParseError::Empty => "empty",
+            ParseError::NoToolCall => "no_tool_call",
+            ParseError::InvalidJson { .. } => "invalid_json",
+            ParseError::MissingAction => "missing_action",
+            ParseError::UnknownAction { .. } => "unknown_action",
+            ParseError::MissingField { .. } => "missing_field",
+            ParseError::InvalidField { .. } => "invalid_field",
+            ParseError::CoordinateOutOfRange { .. } => "coordinate_out_of_range",
+        }
+    }
+
+    /// The correction sent back to the model: what was wrong and how to answer.
+    pub fn message_for_model(&self) -> String {
+        let what = match self {
+            ParseError::Empty => "Your reply was empty.".to_string(),
+            ParseError::NoToolCall => {
+                "Your reply had no <tool_call> block, so no action can be taken.".to_string()
+            }
+            ParseError::InvalidJson { detail } => format!(
+                "The JSON inside your <tool_call> could not be read ({detail}). Use double quotes and no trailing commas."
+            ),
+            ParseError::MissingAction => {
+                "Your tool call had no \"action\" argument.".to_string()
+            }
+            ParseError::UnknownAction { found } => format!(
+                "\"{found}\" is not an available action. Use one of: click, long_press, swipe, type, clear_text, key, system_button, open, wait, take_note, answer, terminate."
+            ),
+            ParseError::MissingField { action, field } => {
+                format!("The action \"{action}\" needs the argument \"{field}\".")
+            }
+            ParseError::InvalidField {
+                action,
+                field,
+                detail,
+            } => format!("The argument \"{field}\" of \"{action}\" is invalid: {detail}."),
+            ParseError::CoordinateOutOfRange {
+                action,
+                x,
+                y,
+                range,
+            } => format!(
+                "The coordinate ({x}, {y}) of \"{action}\" is outside the screen; {range}."
+            ),
+        };
+        format!(
+            "{what} Answer again with exactly one action in this format:\n{REPLY_FORMAT}"
+        )
+    }
+}

@@ -1,0 +1,45 @@
+//! The model client: the only crate that speaks a model's HTTP API (DESIGN.md section 5).
+//!
+//! What lives where:
+//! - [`config`]: [`ModelConfig`] per role (endpoint, masked API key, model, temperature,
+//!   timeouts, retries, log-probabilities) and [`ModelFamily`] (the coordinate contract).
+//! - [`chat`]: chat messages with text and images (data URLs), in the OpenAI wire format.
+//! - [`client`]: [`ModelClient::chat`], one chat completion with retries and backoff,
+//!   `gen_ai.*` tracing fields, usage and log-probabilities.
+//! - [`confidence`]: the mean log-probability of the action type's tokens.
+//! - [`coords`]: [`smart_resize`](coords::smart_resize) and [`CoordinateContract`], model
+//!   space <-> device pixels.
+//! - [`parse`]: the reply parser, `Thought / Action / <tool_call>` into a [`ParsedAction`].
+//! - [`prompts`]: one prompt file per role (`model/prompts/*.md`) and the template filler.
+//! - [`args`]: [`ModelArgs`], the model flags every model-calling role shares.
+//! - [`ask`]: the operator's call ([`ask_action`]: call, parse, re-ask on failure, map),
+//!   prompt building and history lines.
+//! - [`error`]: [`ModelError`] and [`ParseError`].
+//!
+//! Architecture invariant: no other crate talks HTTP to a model server.
+
+pub mod args;
+pub mod ask;
+pub mod chat;
+pub mod client;
+pub mod confidence;
+pub mod config;
+pub mod coords;
+pub mod error;
+pub mod parse;
+pub mod prompts;
+mod repair;
+
+pub use args::{ModelArgs, HOW_TO_CONFIGURE};
+pub use ask::{
+    ask_action, history_line, labelled_field, operator_messages, sum_usage, tool_arguments,
+    ActionReply, OperatorInputs,
+};
+pub use chat::{ChatMessage, ChatRole, ContentPart, ImageData, ImageMime};
+pub use client::{ChatReply, ModelClient};
+pub use confidence::{action_type_confidence, action_type_span, TokenLogprob};
+pub use config::{ApiKey, ModelConfig, ModelFamily};
+pub use coords::{CoordinateContract, ModelAction, ModelPoint, ModelSpace};
+pub use error::{ModelError, ParseError};
+pub use parse::{parse_reply, ParsedAction};
+pub use prompts::{PromptError, PromptRole};

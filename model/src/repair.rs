@@ -1,0 +1,323 @@
+//! Finding the tool call in a reply and repairing the near-JSON models write (single quotes,
+//! trailing commas, bare words, Python literals, raw newlines in strings, missing closers).
+
+use std::ops::Range;
+
+use crate::error::ParseError;
+
+const OPEN_TAG: &str = "<tool_call>";
+const CLOSE_TAG: &str = "</tool_call>";
+
+/// Where the tool call's JSON object sits in the reply, and what had to be assumed to find it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Located {
+    /// Byte range of the JSON object (possibly running to the end when unclosed).
+    pub object: Range<usize>,
+    /// Byte offset where the tool call starts (its tag, or the object): the thought and
+    /// description are read from the text before it.
+    pub call_start: usize,
+    pub notes: Vec<String>,
+}
+
+fn find_ci(haystack: &str, needle: &str, from: usize) -> Option<usize> {
+    let hay = haystack.as_bytes();
+    let nee = needle.as_bytes();
+    if nee.is_empty() || from > hay.len() || hay.len() - from < nee.len() {
+        return None;
+    }
+    (from..=hay.len() - nee.len()).find(|&i| hay[i..i + nee.len()].eq_ignore_ascii_case(nee))
+}
+
+/// The end of the object starting at `start` (a `{`), respecting strings in either quote
+/// style. `None` when the text ends first.
+pub(crate) fn balanced_end(text: &str, start: usize) -> Option<usize> {
+    let bytes = text.as_bytes();
+    let mut depth = 0usize;
+    let mut quote: Option<u8> = None;
+    let mut escaped = false;
+    let mut i = start;
+    while i < bytes.len() {
+        let c = bytes[i];
+        match quote {
+            Some(q) => {
+                if escaped {
+                    escaped = false;
+                } else if c == b'\\' {
+                    escaped = true;
+                } else if c == q && (q == b'"' || closes_single_quote(bytes, i)) {
+                    quote = None;
+                }
+            }
+            None => match c {
+                b'"' | b'\'' => quote = Some(c),
+                b'{' | b'[' => depth += 1,
+                b'}' | b']' => {
+                    depth = depth.saturating_sub(1);
+                    if depth == 0 {
+                        return Some(i + 1);
+                    }
+                }
+                _ => {}
+            },
+        }
+        i += 1;
+    }
+    None
+}
+
+/// A `'` inside a single-quoted string closes it only when what follows can follow a string
+/// value; `'Bob's list'` keeps its apostrophe.
+fn closes_single_quote(bytes: &[u8], i: usize) -> bool {
+    let rest = &bytes[i + 1..];
+    match rest.iter().find(|c| !c.is_ascii_whitespace()) {
+        None => true,
+        Some(c) => matches!(c, b',' | b'}' | b']' | b':'),
+    }
+}
+
+/// Finds the tool call's JSON object in a reply.
+pub(crate) fn locate_tool_call(text: &str) -> Result<Located, ParseError> {
+    let mut notes = Vec::new();
+    if let Some(tag) = find_ci(text, OPEN_TAG, 0) {
+        let body_start = tag + OPEN_TAG.len();
+        let next_open = find_ci(text, OPEN_TAG, body_start);
+        let close = find_ci(text, CLOSE_TAG, body_start);
+        if next_open.is_some() {
+            notes.push("several tool calls; took the first".to_string());
+        }
+        let body_end = match (close, next_open) {
+            (Some(c), Some(n)) => c.min(n),
+            (Some(c), None) => c,
+            (None, Some(n)) => n,
+            (None, None) => {
+                notes.push("missing </tool_call>".to_string());
+                text.len()
+            }
+        };
+        if close.is_none() && next_open.is_some() {
+            notes.push("missing </tool_call>".to_string());
+        }
+        let body = &text[body_start..body_end];
+        let Some(rel) = body.find('{') else {
+            return Err(ParseError::InvalidJson {
+                detail: "no JSON object inside <tool_call>".to_string(),
+            });
+        };
+        let start = body_start + rel;
+        let end = match balanced_end(text, start) {
+            Some(end) if end <= body_end => end,
+            _ => {
+                notes.push("unclosed JSON object".to_string());
+                trim_end_fence(text, start, body_end)
+            }
+        };
+        return Ok(Located {
+            object: start..end,
+            call_start: tag,
+            notes,
+        });
+    }
+    // No tag: accept a bare (or fenced) object that looks like an action.
+    let mut from = 0;
+    while let Some(rel) = text[from..].find('{') {
+        let start = from + rel;
+        let end = balanced_end(text, start).unwrap_or(text.len());
+        let candidate = &text[start..end];
+        if looks_like_action(candidate) {
+            notes.push("no <tool_call> tag; used the bare JSON object".to_string());
+            if end == text.len() && balanced_end(text, start).is_none() {
+                notes.push("unclosed JSON object".to_string());
+            }
+            let call_start = fence_start(text, start).unwrap_or(start);
+            let end = if balanced_end(text, start).is_none() {
+                trim_end_fence(text, start, end)
+            } else {
+                end
+            };
+            return Ok(Located {
+                object: start..end,
+                call_start,
+                notes,
+            });
+        }
+        from = start + 1;
+    }
+    Err(ParseError::NoToolCall)
+}
+
+fn looks_like_action(candidate: &str) -> bool {
+    let lower = candidate.to_ascii_lowercase();
+    ["\"action", "'action", "action:", "\"arguments", "'arguments", "mobile_use"]
+        .iter()
+        .any(|k| lower.contains(k))
+}
+
+/// Where a Markdown fence opening right before `start` begins.
+fn fence_start(text: &str, start: usize) -> Option<usize> {
+    let before = text[..start].trim_end();
+    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line = before[line_start..].trim();
+    line.starts_with("```").then_some(line_start)
+}
+
+/// An unclosed object ends where the text does, less a trailing code fence and whitespace.
+fn trim_end_fence(text: &str, start: usize, end: usize) -> usize {
+    let mut slice = text[start..end].trim_end();
+    if let Some(stripped) = slice.strip_suffix("```") {
+        slice = stripped.trim_end();
+    }
+    start + slice.len()
+}
+
+/// Rewrites near-JSON into JSON. Returns the text and whether anything changed.
+pub(crate) fn repair_json(input: &str) -> (String, bool) {
+    let chars: Vec<char> = input.chars().collect();
+    let mut out = String::with_capacity(input.len() + 8);
+    let mut stack: Vec<char> = Vec::new();
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        match c {
+            '"' | '\'' => {
+                i = copy_string(&chars, i, &mut out);
+                continue;
+            }
+            '{' => stack.push('}'),
+            '[' => stack.push(']'),
+            '}' | ']' => {
+                stack.pop();
+            }
+            ',' => {
+                let next = chars[i + 1..].iter().find(|c| !c.is_whitespace());
+                if matches!(next, Some('}') | Some(']') | None) {
+                    i += 1;
+                    continue;
+                }
+            }
+            c if c.is_ascii_alphabetic() || c == '_' => {
+                let start = i;
+                while i < chars.len()
+                    && (chars[i].is_ascii_alphanumeric() || matches!(chars[i], '_' | '-' | '.'))
+                {
+                    i += 1;
+                }
+                let word: String = chars[start..i].iter().collect();
+                match word.as_str() {
+                    "true" | "false" | "null" => out.push_str(&word),
+                    "True" => out.push_str("true"),
+                    "False" => out.push_str("false"),
+                    "None" | "nil" => out.push_str("null"),
+                    _ => {
+                        out.push('"');
+                        out.push_str(&word);
+                        out.push('"');
+                    }
+                }
+                continue;
+            }
+            _ => {}
+        }
+        out.push(c);
+        i += 1;
+    }
+    while let Some(closer) = stack.pop() {
+        out.push(closer);
+    }
+    let changed = out != input;
+    (out, changed)
+}
+
+/// Copies the string starting at `chars[start]` (either quote style) as a JSON string and
+/// returns the index after it. Raw control characters are escaped; an unterminated string
+/// is closed at the end.
+fn copy_string(chars: &[char], start: usize, out: &mut String) -> usize {
+    let quote = chars[start];
+    out.push('"');
+    let mut i = start + 1;
+    while i < chars.len() {
+        let c = chars[i];
+        if c == '\\' && i + 1 < chars.len() {
+            let next = chars[i + 1];
+            if quote == '\'' && next == '\'' {
+                out.push('\'');
+            } else {
+                out.push('\\');
+                out.push(next);
+            }
+            i += 2;
+            continue;
+        }
+        if c == quote {
+            let closes = quote == '"' || {
+                let rest = chars[i + 1..].iter().find(|c| !c.is_whitespace());
+                matches!(rest, None | Some(',') | Some('}') | Some(']') | Some(':'))
+            };
+            if closes {
+                out.push('"');
+                return i + 1;
+            }
+        }
+        match c {
+            '"' => out.push_str("\\\""),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push(c),
+        }
+        i += 1;
+    }
+    out.push('"');
+    i
+}
+
+/// Parses the object as JSON, repairing it when strict parsing fails.
+pub(crate) fn parse_object(
+    raw: &str,
+    notes: &mut Vec<String>,
+) -> Result<serde_json::Value, ParseError> {
+    match serde_json::from_str::<serde_json::Value>(raw) {
+        Ok(v) => Ok(v),
+        Err(strict) => {
+            let (fixed, changed) = repair_json(raw);
+            if !changed {
+                return Err(ParseError::InvalidJson {
+                    detail: strict.to_string(),
+                });
+            }
+            match serde_json::from_str::<serde_json::Value>(&fixed) {
+                Ok(v) => {
+                    notes.push("repaired near-JSON".to_string());
+                    Ok(v)
+                }
+                Err(_) => Err(ParseError::InvalidJson {
+                    detail: strict.to_string(),
+                }),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn repairs_single_quotes_trailing_commas_and_bare_words() {
+        let (fixed, _) = repair_json("{'action': 'type', 'text': 'Bob's list', flag: True,}");
+        let v: serde_json::Value = serde_json::from_str(&fixed).unwrap();
+        assert_eq!(v["text"], "Bob's list");
+        assert_eq!(v["flag"], true);
+        let (fixed, _) = repair_json("{\"a\": [1, 2,], \"b\": {\"c\": 1");
+        let v: serde_json::Value = serde_json::from_str(&fixed).unwrap();
+        assert_eq!(v["b"]["c"], 1);
+    }
+
+    #[test]
+    fn locates_the_first_of_several_calls() {
+        let text = "x <tool_call>{\"a\":1}</tool_call> <tool_call>{\"b\":2}</tool_call>";
+        let found = locate_tool_call(text).unwrap();
+        assert_eq!(&text[found.object.clone()], "{\"a\":1}");
+        assert!(found.notes.iter().any(|n| n.contains("several")));
+    }
+}

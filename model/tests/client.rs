@@ -1,0 +1,431 @@
+//! The model client against the scripted server over real HTTP: what is sent, retries,
+//! timeouts, errors, re-asking, and confidence from log-probabilities.
+
+use std::future::Future;
+use std::io::Write;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use mobileuse_model::{
+    ask_action, history_line, operator_messages, ApiKey, ChatMessage, CoordinateContract,
+    ImageData, ModelClient, ModelConfig, ModelError, ModelFamily, OperatorInputs,
+};
+use mobileuse_protocol::messages::{Action, Point, Size, SystemButton};
+use mobileuse_test_support::{LogprobSpec, Script, ScriptEntry, ScriptedModel};
+
+async fn within<F: Future>(fut: F) -> F::Output {
+    tokio::time::timeout(Duration::from_secs(30), fut)
+        .await
+        .expect("the test timed out")
+}
+
+const CLICK_REPLY: &str = "Thought: The Notes app is on the home screen; I should click it.\nAction: Tap the Notes icon\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [546, 1204]}}\n</tool_call>";
+
+fn config(server: &ScriptedModel) -> ModelConfig {
+    let mut config = ModelConfig::new(server.base_url(), "qwen2.5-vl-test");
+    config.backoff_ms = 10;
+    config.timeout_ms = 5_000;
+    config.max_retries = 3;
+    config
+}
+
+fn screen() -> Size {
+    Size {
+        width: 1080,
+        height: 2400,
+    }
+}
+
+fn png() -> ImageData {
+    ImageData::png(vec![0x89, b'P', b'N', b'G', 1, 2, 3])
+}
+
+fn operator_request(contract: &CoordinateContract) -> Vec<ChatMessage> {
+    let inputs = OperatorInputs {
+        instruction: "Create a note called Groceries".to_string(),
+        history: history_line(
+            1,
+            "Open Notes",
+            &Action::Open {
+                text: "Notes".to_string(),
+            },
+            contract,
+        ),
+        feedback: "The app opened.".to_string(),
+        progress: "Notes is open.".to_string(),
+        ..OperatorInputs::default()
+    };
+    operator_messages(&inputs, contract, png()).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "operator",
+        vec![ScriptEntry::reply(CLICK_REPLY)],
+    )))
+    .await
+    .unwrap();
+    let mut config = config(&server);
+    config.api_key = Some(ApiKey::new("sk-test-key"));
+    let client = ModelClient::new(config).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    let reply = within(ask_action(&client, operator_request(&contract), &contract, 2))
+        .await
+        .unwrap();
+    assert_eq!(
+        reply.action,
+        Action::Click {
+            coordinate: Point { x: 540, y: 1200 }
+        }
+    );
+    assert_eq!(reply.parsed.description, "Tap the Notes icon");
+
+    let requests = server.requests_for("operator");
+    assert_eq!(requests.len(), 1);
+    let sent = &requests[0];
+    assert_eq!(sent.model(), Some("qwen2.5-vl-test"));
+    assert_eq!(sent.body["temperature"], 0.0);
+    assert_eq!(sent.body["logprobs"], true);
+    assert_eq!(sent.body["top_logprobs"], 1);
+    assert_eq!(sent.body["stream"], false);
+    assert_eq!(sent.authorization.as_deref(), Some("Bearer sk-test-key"));
+    let images = sent.image_urls();
+    assert_eq!(images.len(), 1);
+    assert!(images[0].starts_with("data:image/png;base64,iVBORw"), "{}", images[0]);
+    let text = sent.all_text();
+    assert!(text.contains("1092x2408"), "the resized resolution is stated");
+    assert!(text.contains("Create a note called Groceries"));
+    assert!(text.contains("Step 1: Open Notes"), "history is included");
+    assert!(text.contains("The app opened."), "feedback is included");
+    assert!(text.contains("Notes is open."), "progress is included");
+    assert!(!text.contains("{instruction}"), "every placeholder was filled");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn retries_429_with_retry_after_and_500_then_succeeds() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "default",
+        vec![
+            ScriptEntry::http_error(429).retry_after(1),
+            ScriptEntry::http_error(500),
+            ScriptEntry::reply("hello"),
+        ],
+    )))
+    .await
+    .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let started = Instant::now();
+    let reply = within(client.chat(&[ChatMessage::user("hi")])).await.unwrap();
+    assert_eq!(reply.text, "hello");
+    assert_eq!(reply.attempts, 3);
+    assert!(
+        started.elapsed() >= Duration::from_millis(950),
+        "Retry-After: 1 was honoured ({:?})",
+        started.elapsed()
+    );
+    assert_eq!(server.report()["default"].used, vec![0, 1, 2]);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn gives_up_after_max_retries_with_the_status() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "default",
+        vec![ScriptEntry::http_error(503); 4],
+    )))
+    .await
+    .unwrap();
+    let mut config = config(&server);
+    config.max_retries = 2;
+    let client = ModelClient::new(config).unwrap();
+    let err = within(client.chat(&[ChatMessage::user("hi")]))
+        .await
+        .unwrap_err();
+    assert!(
+        matches!(err, ModelError::Http { status: 503, attempts: 3, .. }),
+        "{err:?}"
+    );
+    assert_eq!(server.requests().len(), 3);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_hang_times_out_and_the_retry_succeeds() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "default",
+        vec![ScriptEntry::hang(), ScriptEntry::reply("after the hang")],
+    )))
+    .await
+    .unwrap();
+    let mut config = config(&server);
+    config.timeout_ms = 300;
+    let client = ModelClient::new(config).unwrap();
+    let reply = within(client.chat(&[ChatMessage::user("hi")])).await.unwrap();
+    assert_eq!(reply.text, "after the hang");
+    assert_eq!(reply.attempts, 2);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_hang_every_time_is_a_timeout_error() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "default",
+        vec![ScriptEntry::hang(); 2],
+    )))
+    .await
+    .unwrap();
+    let mut config = config(&server);
+    config.timeout_ms = 200;
+    config.max_retries = 1;
+    let client = ModelClient::new(config).unwrap();
+    let err = within(client.chat(&[ChatMessage::user("hi")]))
+        .await
+        .unwrap_err();
+    assert!(matches!(err, ModelError::Timeout { attempts: 2, .. }), "{err:?}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn unauthorized_says_to_check_the_api_key_and_is_not_retried() {
+    let mut script = Script::for_role("default", vec![ScriptEntry::reply("never")]);
+    script.api_key = Some("right-key".to_string());
+    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let mut config = config(&server);
+    config.api_key = Some(ApiKey::new("wrong-key"));
+    let client = ModelClient::new(config).unwrap();
+    let err = within(client.chat(&[ChatMessage::user("hi")]))
+        .await
+        .unwrap_err();
+    assert!(matches!(err, ModelError::Unauthorized { .. }), "{err:?}");
+    assert!(err.to_string().contains("MOBILEUSE_API_KEY"), "{err}");
+    assert!(!err.to_string().contains("wrong-key"));
+    assert_eq!(server.requests().len(), 1);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn an_unknown_model_names_the_model_and_the_url() {
+    let mut script = Script::for_role("default", vec![ScriptEntry::reply("never")]);
+    script.models = vec!["served-model".to_string()];
+    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let err = within(client.chat(&[ChatMessage::user("hi")]))
+        .await
+        .unwrap_err();
+    let message = err.to_string();
+    assert!(matches!(err, ModelError::ModelNotFound { .. }), "{err:?}");
+    assert!(message.contains("model `qwen2.5-vl-test` not served at"), "{message}");
+    assert!(message.contains(&server.base_url()), "{message}");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "operator",
+        vec![
+            ScriptEntry::garbage("<html>502 Bad Gateway</html>"),
+            ScriptEntry::reply("Thought: I am not sure what to do.\nAction: think more"),
+            ScriptEntry::reply(
+                "Thought: Go back.\nAction: Press Back\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"system_button\", \"button\": \"Back\"}}\n</tool_call>",
+            ),
+        ],
+    )))
+    .await
+    .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    let reply = within(ask_action(&client, operator_request(&contract), &contract, 2))
+        .await
+        .unwrap();
+    assert_eq!(
+        reply.action,
+        Action::SystemButton {
+            button: SystemButton::Back
+        }
+    );
+    // The non-JSON body was retried by the client; the reply without a tool call was
+    // re-asked with the error.
+    assert_eq!(reply.attempts, 2);
+    assert_eq!(reply.usage.len(), 2);
+    assert_eq!(reply.rejected.len(), 1);
+    assert_eq!(reply.rejected[0].kind(), "no_tool_call");
+    let requests = server.requests_for("operator");
+    assert_eq!(requests.len(), 3);
+    let reask = &requests[2];
+    assert_eq!(reask.message_roles(), vec!["user", "assistant", "user"]);
+    let correction = reask.texts().last().cloned().unwrap_or_default();
+    assert!(correction.contains("no <tool_call>"), "{correction}");
+    assert!(correction.contains("\"name\": \"mobile_use\""), "{correction}");
+    assert_eq!(reask.image_urls().len(), 1, "the screenshot is still there");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn replies_that_never_parse_end_in_an_error_not_an_action() {
+    let server = within(ScriptedModel::start(Script::for_role(
+        "operator",
+        vec![
+            ScriptEntry::reply("I think the task is done."),
+            ScriptEntry::reply("<tool_call>{\"action\": \"teleport\"}</tool_call>"),
+            ScriptEntry::reply("<tool_call>{\"action\": \"terminate\"}</tool_call>"),
+            ScriptEntry::reply(CLICK_REPLY),
+        ],
+    )))
+    .await
+    .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    let err = within(ask_action(&client, operator_request(&contract), &contract, 2))
+        .await
+        .unwrap_err();
+    match err {
+        ModelError::Unparseable {
+            attempts,
+            last_error,
+            usage,
+            ..
+        } => {
+            assert_eq!(attempts, 3);
+            assert_eq!(usage.len(), 3);
+            assert_eq!(last_error.kind(), "missing_field");
+        }
+        other => panic!("expected Unparseable, got {other:?}"),
+    }
+    assert_eq!(server.report()["operator"].remaining, 1);
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn confidence_is_the_mean_logprob_of_the_action_type_tokens() {
+    // Hand-split tokens: the thought also says "click" with a very low logprob, which
+    // must not count; `click` in the tool call arrives as `"cl` + `ick",`.
+    let tokens: Vec<(String, f64)> = [
+        ("Thought", -0.01),
+        (": I", -0.01),
+        (" should", -0.01),
+        (" click", -5.0),
+        (" it", -0.01),
+        (".\n", -0.01),
+        ("Action", -0.01),
+        (":", -0.01),
+        (" Tap", -0.01),
+        ("\n", -0.01),
+        ("<tool_call>", -0.01),
+        ("\n{\"", -0.01),
+        ("name", -0.01),
+        ("\":", -0.01),
+        (" \"", -0.01),
+        ("mobile", -0.01),
+        ("_use", -0.01),
+        ("\",", -0.01),
+        (" \"", -0.01),
+        ("arguments", -0.01),
+        ("\":", -0.01),
+        (" {\"", -0.01),
+        ("action", -0.01),
+        ("\":", -0.01),
+        (" \"cl", -0.8),
+        ("ick\",", -0.4),
+        (" \"coordinate\": [546, 1204]}}", -0.01),
+        ("\n</tool_call>", -0.01),
+    ]
+    .iter()
+    .map(|(t, l)| (t.to_string(), *l))
+    .collect();
+    let text: String = tokens.iter().map(|(t, _)| t.as_str()).collect();
+    let server = within(ScriptedModel::start(Script::for_role(
+        "operator",
+        vec![
+            ScriptEntry::reply(text).with_logprobs(LogprobSpec::Tokens(tokens)),
+            ScriptEntry::reply(CLICK_REPLY).with_action_logprob(-1.5),
+        ],
+    )))
+    .await
+    .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    let first = within(ask_action(&client, operator_request(&contract), &contract, 0))
+        .await
+        .unwrap();
+    let c = first.confidence.unwrap();
+    assert!((c - (-0.6)).abs() < 1e-9, "confidence {c}");
+    let second = within(ask_action(&client, operator_request(&contract), &contract, 0))
+        .await
+        .unwrap();
+    let c = second.confidence.unwrap();
+    assert!((c - (-1.5)).abs() < 1e-9, "confidence {c}");
+}
+
+#[derive(Clone, Default)]
+struct Captured(Arc<Mutex<Vec<u8>>>);
+
+impl Write for Captured {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn no_logprobs_gives_no_confidence_and_warns_once() {
+    let captured = Captured::default();
+    let writer = captured.clone();
+    let subscriber = tracing_subscriber::fmt()
+        .with_writer(move || writer.clone())
+        .with_max_level(tracing::Level::WARN)
+        .with_ansi(false)
+        .finish();
+    let _guard = tracing::subscriber::set_default(subscriber);
+
+    let server = within(ScriptedModel::start(Script::for_role(
+        "operator",
+        vec![ScriptEntry::reply(CLICK_REPLY).without_logprobs(); 2],
+    )))
+    .await
+    .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    for _ in 0..2 {
+        let reply = within(ask_action(&client, operator_request(&contract), &contract, 0))
+            .await
+            .unwrap();
+        assert_eq!(reply.confidence, None);
+    }
+    let logs = String::from_utf8(captured.0.lock().unwrap().clone()).unwrap();
+    assert_eq!(
+        logs.matches("no log-probabilities").count(),
+        1,
+        "warned exactly once: {logs}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn roles_are_recognised_by_marker_and_by_model_name() {
+    let mut script = Script::for_role("progressor", vec![ScriptEntry::reply("Progress: one")])
+        .with_role("global_reflector", vec![ScriptEntry::reply("Verdict: done")])
+        .with_role("default", vec![ScriptEntry::reply("plain")]);
+    script
+        .model_roles
+        .insert("judge-model".to_string(), "global_reflector".to_string());
+    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let prompt = mobileuse_model::PromptRole::Progressor
+        .render(&[
+            ("instruction", "x"),
+            ("previous_progress", "none"),
+            ("history", "none"),
+            ("current_step", "none"),
+            ("reflections", "none"),
+        ])
+        .unwrap();
+    let reply = within(client.chat(&[ChatMessage::user(prompt)])).await.unwrap();
+    assert_eq!(reply.text, "Progress: one");
+    let mut judge = config(&server);
+    judge.model = "judge-model".to_string();
+    let judge = ModelClient::new(judge).unwrap();
+    let reply = within(judge.chat(&[ChatMessage::user("is it done?")]))
+        .await
+        .unwrap();
+    assert_eq!(reply.text, "Verdict: done");
+    let reply = within(client.chat(&[ChatMessage::user("hello")])).await.unwrap();
+    assert_eq!(reply.text, "plain");
+    assert!(reply.usage.prompt_tokens > 0 && reply.usage.completion_tokens > 0);
+}

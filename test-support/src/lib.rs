@@ -1,0 +1,42 @@
+//! Test support shared by the workspace's tests (a dev-dependency only).
+//!
+//! What lives where:
+//! - [`server`]: [`ScriptedModel`], an OpenAI-compatible chat-completions server on
+//!   `127.0.0.1:0` that answers each role from a [`Script`] and records every request.
+//! - [`script`]: the script types and their JSON file format.
+//! - [`tokens`]: realistic token splitting and per-token log-probabilities for replies.
+//! - `src/bin/scripted_model.rs`: `mobileuse-scripted-model --script FILE --listen ADDR`,
+//!   the same server as a process (prints the bound address as its first stdout line).
+//!
+//! **How a request's role is recognised**: the first line `Role: <name>` found in the
+//! request's message texts (every prompt in `model/prompts/` starts with one); failing
+//! that, the script's `model_roles` entry for the request's `model`; failing that, the role
+//! `default`.
+//!
+//! A script file:
+//! ```json
+//! {
+//!   "roles": {
+//!     "operator": [
+//!       {"http_error": 429, "retry_after_s": 1},
+//!       {"reply": "Thought: ...\nAction: Tap Save\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [540, 1200]}}\n</tool_call>",
+//!        "logprobs": {"auto": {"default": -0.02, "action_type": -1.5}}},
+//!       {"garbage": "<html>bad gateway</html>"},
+//!       {"hang": true},
+//!       {"reply": "no tool call here", "logprobs": "none", "latency_ms": 200}
+//!     ]
+//!   },
+//!   "model_roles": {"qwen-judge": "global_reflector"},
+//!   "models": [],
+//!   "api_key": null,
+//!   "when_exhausted": "error"
+//! }
+//! ```
+
+pub mod script;
+pub mod server;
+pub mod tokens;
+
+pub use script::{Exhausted, LogprobSpec, Script, ScriptEntry};
+pub use server::{role_marker, RecordedRequest, RoleReport, ScriptedModel, DEFAULT_ROLE};
+pub use tokens::{scripted_logprobs, split_tokens};

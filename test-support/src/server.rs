@@ -1,0 +1,504 @@
+//! The scripted OpenAI-compatible server: `POST /v1/chat/completions`, `GET /v1/models`,
+//! and for tests in other processes `GET /scripted/requests` and `GET /scripted/report`.
+
+use std::collections::BTreeMap;
+use std::convert::Infallible;
+use std::net::SocketAddr;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Duration;
+
+use bytes::Bytes;
+use http_body_util::{BodyExt as _, Full};
+use hyper::body::Incoming;
+use hyper::server::conn::http1;
+use hyper::service::service_fn;
+use hyper::{Method, Request, Response, StatusCode};
+use hyper_util::rt::TokioIo;
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use tokio::net::TcpListener;
+use tokio::task::JoinSet;
+
+use crate::script::{Behaviour, Exhausted, LogprobSpec, Script};
+use crate::tokens::scripted_logprobs;
+
+/// The role given to a request with no `Role:` line and no model mapping.
+pub const DEFAULT_ROLE: &str = "default";
+
+/// One request the server received.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordedRequest {
+    /// Order of arrival, from 0.
+    pub seq: usize,
+    pub role: String,
+    pub path: String,
+    /// The `Authorization` header as sent.
+    pub authorization: Option<String>,
+    /// The parsed JSON body (`Value::Null` when it was not JSON).
+    pub body: Value,
+    /// The index of the role's script entry that answered, if one did.
+    pub entry: Option<usize>,
+    /// The entry's label, if it had one.
+    pub entry_label: Option<String>,
+}
+
+impl RecordedRequest {
+    pub fn model(&self) -> Option<&str> {
+        self.body.get("model").and_then(Value::as_str)
+    }
+
+    fn parts(&self) -> impl Iterator<Item = &Value> {
+        self.body
+            .get("messages")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .flat_map(|m| match m.get("content") {
+                Some(Value::Array(parts)) => parts.iter().collect::<Vec<_>>(),
+                Some(v) => vec![v],
+                None => vec![],
+            })
+    }
+
+    /// Every text in the messages, in order.
+    pub fn texts(&self) -> Vec<String> {
+        self.parts()
+            .filter_map(|p| match p {
+                Value::String(s) => Some(s.clone()),
+                Value::Object(o) if o.get("type").and_then(Value::as_str) == Some("text") => {
+                    o.get("text").and_then(Value::as_str).map(str::to_string)
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// All message text joined with newlines.
+    pub fn all_text(&self) -> String {
+        self.texts().join("\n")
+    }
+
+    /// The image URLs (data URLs) in the messages, in order.
+    pub fn image_urls(&self) -> Vec<String> {
+        self.parts()
+            .filter_map(|p| {
+                p.get("image_url")
+                    .and_then(|i| i.get("url"))
+                    .and_then(Value::as_str)
+                    .map(str::to_string)
+            })
+            .collect()
+    }
+
+    /// The messages' roles in order (`system`, `user`, `assistant`).
+    pub fn message_roles(&self) -> Vec<String> {
+        self.body
+            .get("messages")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .filter_map(|m| m.get("role").and_then(Value::as_str).map(str::to_string))
+            .collect()
+    }
+}
+
+/// Which entries each role has used and how many are left.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoleReport {
+    pub used: Vec<usize>,
+    pub remaining: usize,
+}
+
+#[derive(Debug)]
+struct Inner {
+    script: Script,
+    cursors: BTreeMap<String, usize>,
+    used: BTreeMap<String, Vec<usize>>,
+    log: Vec<RecordedRequest>,
+}
+
+type Shared = Arc<Mutex<Inner>>;
+
+fn lock(shared: &Shared) -> std::sync::MutexGuard<'_, Inner> {
+    shared.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// A running scripted model server. Dropping it stops the server and every open
+/// connection.
+#[derive(Debug)]
+pub struct ScriptedModel {
+    addr: SocketAddr,
+    shared: Shared,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Drop for ScriptedModel {
+    fn drop(&mut self) {
+        self.task.abort();
+    }
+}
+
+impl ScriptedModel {
+    /// Starts on `127.0.0.1:0` (a free port).
+    pub async fn start(script: Script) -> std::io::Result<Self> {
+        Self::bind(script, SocketAddr::from(([127, 0, 0, 1], 0))).await
+    }
+
+    pub async fn bind(script: Script, addr: SocketAddr) -> std::io::Result<Self> {
+        script
+            .validate()
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+        let listener = TcpListener::bind(addr).await?;
+        let addr = listener.local_addr()?;
+        let shared: Shared = Arc::new(Mutex::new(Inner {
+            script,
+            cursors: BTreeMap::new(),
+            used: BTreeMap::new(),
+            log: Vec::new(),
+        }));
+        let task = tokio::spawn(accept_loop(listener, shared.clone()));
+        Ok(Self { addr, shared, task })
+    }
+
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The API root to configure a client with: `http://127.0.0.1:PORT/v1`.
+    pub fn base_url(&self) -> String {
+        format!("http://{}/v1", self.addr)
+    }
+
+    /// Every chat request received so far, in order.
+    pub fn requests(&self) -> Vec<RecordedRequest> {
+        lock(&self.shared).log.clone()
+    }
+
+    /// The chat requests recognised as `role`.
+    pub fn requests_for(&self, role: &str) -> Vec<RecordedRequest> {
+        self.requests()
+            .into_iter()
+            .filter(|r| r.role == role)
+            .collect()
+    }
+
+    /// Per role: the entries used, in order, and how many remain.
+    pub fn report(&self) -> BTreeMap<String, RoleReport> {
+        report(&lock(&self.shared))
+    }
+
+    /// Appends entries to a role's script while the server runs.
+    pub fn push(&self, role: &str, entries: Vec<crate::ScriptEntry>) {
+        lock(&self.shared)
+            .script
+            .roles
+            .entry(role.to_string())
+            .or_default()
+            .extend(entries);
+    }
+}
+
+fn report(inner: &Inner) -> BTreeMap<String, RoleReport> {
+    inner
+        .script
+        .roles
+        .iter()
+        .map(|(role, entries)| {
+            let cursor = inner.cursors.get(role).copied().unwrap_or(0);
+            (
+                role.clone(),
+                RoleReport {
+                    used: inner.used.get(role).cloned().unwrap_or_default(),
+                    remaining: entries.len().saturating_sub(cursor),
+                },
+            )
+        })
+        .collect()
+}
+
+async fn accept_loop(listener: TcpListener, shared: Shared) {
+    let mut connections = JoinSet::new();
+    loop {
+        tokio::select! {
+            accepted = listener.accept() => {
+                let Ok((stream, _)) = accepted else { continue };
+                let shared = shared.clone();
+                connections.spawn(async move {
+                    let service = service_fn(move |req| handle(shared.clone(), req));
+                    let _ = http1::Builder::new()
+                        .serve_connection(TokioIo::new(stream), service)
+                        .await;
+                });
+            }
+            Some(_) = connections.join_next(), if !connections.is_empty() => {}
+        }
+    }
+}
+
+fn json_response(status: StatusCode, body: &Value) -> Response<Full<Bytes>> {
+    let mut response = Response::new(Full::new(Bytes::from(body.to_string())));
+    *response.status_mut() = status;
+    response.headers_mut().insert(
+        hyper::header::CONTENT_TYPE,
+        hyper::header::HeaderValue::from_static("application/json"),
+    );
+    response
+}
+
+fn error_body(message: &str, kind: &str, code: u16) -> Value {
+    json!({"error": {"message": message, "type": kind, "code": code}})
+}
+
+/// The role named by the first `Role: <name>` line in the messages.
+pub fn role_marker(text: &str) -> Option<String> {
+    text.lines().find_map(|line| {
+        let rest = line.trim().strip_prefix("Role:")?;
+        let name = rest.trim();
+        (!name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+            .then(|| name.to_string())
+    })
+}
+
+async fn handle(
+    shared: Shared,
+    req: Request<Incoming>,
+) -> Result<Response<Full<Bytes>>, Infallible> {
+    let method = req.method().clone();
+    let path = req.uri().path().to_string();
+    let authorization = req
+        .headers()
+        .get(hyper::header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_string);
+    let body = match req.into_body().collect().await {
+        Ok(collected) => collected.to_bytes(),
+        Err(e) => {
+            return Ok(json_response(
+                StatusCode::BAD_REQUEST,
+                &error_body(&format!("cannot read body: {e}"), "BadRequestError", 400),
+            ))
+        }
+    };
+    if method == Method::GET && path.ends_with("/models") {
+        let inner = lock(&shared);
+        let mut names: Vec<String> = inner.script.models.clone();
+        if names.is_empty() {
+            names = inner.script.model_roles.keys().cloned().collect();
+        }
+        if names.is_empty() {
+            names.push("scripted".to_string());
+        }
+        let data: Vec<Value> = names
+            .iter()
+            .map(|m| json!({"id": m, "object": "model", "owned_by": "scripted"}))
+            .collect();
+        return Ok(json_response(StatusCode::OK, &json!({"object": "list", "data": data})));
+    }
+    if method == Method::GET && path == "/scripted/requests" {
+        let log = lock(&shared).log.clone();
+        return Ok(json_response(StatusCode::OK, &json!(log)));
+    }
+    if method == Method::GET && path == "/scripted/report" {
+        let inner = lock(&shared);
+        return Ok(json_response(
+            StatusCode::OK,
+            &json!({"roles": report(&inner), "requests": inner.log.len()}),
+        ));
+    }
+    if !(method == Method::POST && path.ends_with("/chat/completions")) {
+        return Ok(json_response(
+            StatusCode::NOT_FOUND,
+            &error_body(&format!("no route {method} {path}"), "NotFoundError", 404),
+        ));
+    }
+    let body: Value = match serde_json::from_slice(&body) {
+        Ok(v) => v,
+        Err(e) => {
+            return Ok(json_response(
+                StatusCode::BAD_REQUEST,
+                &error_body(&format!("body is not JSON: {e}"), "BadRequestError", 400),
+            ))
+        }
+    };
+    chat(shared, path, authorization, body).await
+}
+
+async fn chat(
+    shared: Shared,
+    path: String,
+    authorization: Option<String>,
+    body: Value,
+) -> Result<Response<Full<Bytes>>, Infallible> {
+    let model = body
+        .get("model")
+        .and_then(Value::as_str)
+        .unwrap_or_default()
+        .to_string();
+    // Decide the role and take the next entry under the lock; act after releasing it.
+    let (entry, index, role) = {
+        let mut inner = lock(&shared);
+        let mut record = RecordedRequest {
+            seq: inner.log.len(),
+            role: String::new(),
+            path,
+            authorization: authorization.clone(),
+            body: body.clone(),
+            entry: None,
+            entry_label: None,
+        };
+        let role = role_marker(&record.all_text())
+            .or_else(|| inner.script.model_roles.get(&model).cloned())
+            .unwrap_or_else(|| DEFAULT_ROLE.to_string());
+        record.role = role.clone();
+        if let Some(key) = &inner.script.api_key {
+            if authorization.as_deref() != Some(format!("Bearer {key}").as_str()) {
+                inner.log.push(record);
+                return Ok(json_response(
+                    StatusCode::UNAUTHORIZED,
+                    &error_body("Incorrect API key provided.", "AuthenticationError", 401),
+                ));
+            }
+        }
+        if !inner.script.models.is_empty() && !inner.script.models.contains(&model) {
+            inner.log.push(record);
+            return Ok(json_response(
+                StatusCode::NOT_FOUND,
+                &error_body(
+                    &format!("The model `{model}` does not exist."),
+                    "NotFoundError",
+                    404,
+                ),
+            ));
+        }
+        let Some(entries) = inner.script.roles.get(&role).cloned() else {
+            inner.log.push(record);
+            return Ok(json_response(
+                StatusCode::GONE,
+                &error_body(
+                    &format!("scripted model: no script for role `{role}`"),
+                    "ScriptError",
+                    410,
+                ),
+            ));
+        };
+        let cursor = inner.cursors.get(&role).copied().unwrap_or(0);
+        let index = if cursor < entries.len() {
+            inner.cursors.insert(role.clone(), cursor + 1);
+            cursor
+        } else if inner.script.when_exhausted == Exhausted::RepeatLast && !entries.is_empty() {
+            entries.len() - 1
+        } else {
+            inner.log.push(record);
+            return Ok(json_response(
+                StatusCode::GONE,
+                &error_body(
+                    &format!(
+                        "scripted model: role `{role}` used all {} scripted replies",
+                        entries.len()
+                    ),
+                    "ScriptError",
+                    410,
+                ),
+            ));
+        };
+        let entry = entries[index].clone();
+        record.entry = Some(index);
+        record.entry_label = entry.label.clone();
+        inner.log.push(record);
+        inner.used.entry(role.clone()).or_default().push(index);
+        (entry, index, role)
+    };
+    if entry.latency_ms > 0 {
+        tokio::time::sleep(Duration::from_millis(entry.latency_ms)).await;
+    }
+    let behaviour = match entry.behaviour() {
+        Ok(b) => b,
+        Err(e) => {
+            return Ok(json_response(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                &error_body(&e, "ScriptError", 500),
+            ))
+        }
+    };
+    Ok(match behaviour {
+        Behaviour::Hang => match std::future::pending::<Infallible>().await {},
+        Behaviour::HttpError(status) => {
+            let code = StatusCode::from_u16(status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+            let message = entry
+                .body
+                .clone()
+                .unwrap_or_else(|| format!("scripted error {status} ({role} entry {index})"));
+            let mut response = json_response(code, &error_body(&message, "ScriptedError", status));
+            if let Some(s) = entry.retry_after_s {
+                if let Ok(v) = hyper::header::HeaderValue::from_str(&s.to_string()) {
+                    response.headers_mut().insert(hyper::header::RETRY_AFTER, v);
+                }
+            }
+            response
+        }
+        Behaviour::Garbage(text) => {
+            let mut response = Response::new(Full::new(Bytes::from(text.to_string())));
+            response.headers_mut().insert(
+                hyper::header::CONTENT_TYPE,
+                hyper::header::HeaderValue::from_static("application/json"),
+            );
+            response
+        }
+        Behaviour::Reply(text, spec) => json_response(StatusCode::OK, &completion(&body, &model, text, &spec, index)),
+    })
+}
+
+fn completion(request: &Value, model: &str, text: &str, spec: &LogprobSpec, index: usize) -> Value {
+    let tokens: Vec<(String, f64)> = match spec {
+        LogprobSpec::None => Vec::new(),
+        LogprobSpec::Auto {
+            default,
+            action_type,
+        } => scripted_logprobs(text, *default, *action_type),
+        LogprobSpec::Tokens(tokens) => tokens.clone(),
+    };
+    let wants_logprobs = request.get("logprobs").and_then(Value::as_bool) == Some(true);
+    let top = request
+        .get("top_logprobs")
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
+    let logprobs = if wants_logprobs && !matches!(spec, LogprobSpec::None) {
+        let content: Vec<Value> = tokens
+            .iter()
+            .map(|(t, lp)| {
+                let top_list = if top > 0 {
+                    vec![json!({"token": t, "logprob": lp, "bytes": t.as_bytes()})]
+                } else {
+                    vec![]
+                };
+                json!({"token": t, "logprob": lp, "bytes": t.as_bytes(), "top_logprobs": top_list})
+            })
+            .collect();
+        json!({"content": content})
+    } else {
+        Value::Null
+    };
+    let prompt_tokens = request.to_string().len() / 4;
+    let completion_tokens = if tokens.is_empty() {
+        crate::tokens::split_tokens(text).len()
+    } else {
+        tokens.len()
+    };
+    json!({
+        "id": format!("chatcmpl-scripted-{index}"),
+        "object": "chat.completion",
+        "created": 0,
+        "model": model,
+        "choices": [{
+            "index": 0,
+            "message": {"role": "assistant", "content": text},
+            "logprobs": logprobs,
+            "finish_reason": "stop",
+        }],
+        "usage": {
+            "prompt_tokens": prompt_tokens,
+            "completion_tokens": completion_tokens,
+            "total_tokens": prompt_tokens + completion_tokens,
+        },
+    })
+}
