@@ -3,7 +3,9 @@
 use std::time::Duration;
 
 use anyhow::Context;
-use mobileuse_protocol::{Action, ActionId, ActionOutcome, ActionRequest, Bus, DeviceSerial, SettleOptions};
+use mobileuse_protocol::{
+    Action, ActionId, ActionOutcome, ActionRequest, Bus, DeviceSerial, SettleOptions,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct ActArgs {
@@ -34,7 +36,8 @@ pub async fn run(bus: &Bus, args: ActArgs) -> anyhow::Result<ActionOutcome> {
             args.action
         )
     })?;
-    let device = DeviceSerial::new(args.device.clone()).with_context(|| format!("--device {:?}", args.device))?;
+    let device = DeviceSerial::new(args.device.clone())
+        .with_context(|| format!("--device {:?}", args.device))?;
     let action_id = match &args.action_id {
         Some(id) => ActionId::new(id.clone()).with_context(|| format!("--action-id {id:?}"))?,
         None => ActionId::random(),
@@ -48,9 +51,15 @@ pub async fn run(bus: &Bus, args: ActArgs) -> anyhow::Result<ActionOutcome> {
         },
     };
     let reply = bus
-        .query::<ActionRequest, ActionOutcome>(&bus.keys().act(&device), request, Duration::from_millis(args.timeout_ms))
+        .query::<ActionRequest, ActionOutcome>(
+            &bus.keys().act(&device),
+            request,
+            Duration::from_millis(args.timeout_ms),
+        )
         .await
-        .with_context(|| format!("no outcome from the bridge serving {device}; see `mobileuse devices`"))?;
+        .with_context(|| {
+            format!("no outcome from the bridge serving {device}; see `mobileuse devices`")
+        })?;
     let outcome = reply.body;
     println!("{}", serde_json::to_string_pretty(&outcome)?);
     Ok(outcome)

@@ -67,7 +67,10 @@ pub async fn run(bus: &Bus, args: DevicesArgs) -> anyhow::Result<()> {
             format!("{}x{}", d.screen.width, d.screen.height),
             d.density,
             d.capture_method,
-            d.apps.iter().filter(|a| a.launch_activity.is_some()).count(),
+            d.apps
+                .iter()
+                .filter(|a| a.launch_activity.is_some())
+                .count(),
             d.bridge
         );
     }

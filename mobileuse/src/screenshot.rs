@@ -4,7 +4,9 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context;
-use mobileuse_protocol::{Bus, CaptureRequest, DeviceSerial, Frame, FrameMeta, FrameRequest, ImageFormat};
+use mobileuse_protocol::{
+    Bus, CaptureRequest, DeviceSerial, Frame, FrameMeta, FrameRequest, ImageFormat,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct ScreenshotArgs {
@@ -23,19 +25,36 @@ pub struct ScreenshotArgs {
 }
 
 pub async fn run(bus: &Bus, args: ScreenshotArgs) -> anyhow::Result<FrameMeta> {
-    let device = DeviceSerial::new(args.device.clone()).with_context(|| format!("--device {:?}", args.device))?;
+    let device = DeviceSerial::new(args.device.clone())
+        .with_context(|| format!("--device {:?}", args.device))?;
     let timeout = Duration::from_millis(args.timeout_ms);
     let meta = bus
-        .query::<CaptureRequest, FrameMeta>(&bus.keys().capture(&device), CaptureRequest { settle: None }, timeout)
+        .query::<CaptureRequest, FrameMeta>(
+            &bus.keys().capture(&device),
+            CaptureRequest { settle: None },
+            timeout,
+        )
         .await
         .with_context(|| format!("cannot capture {device}; see `mobileuse devices`"))?
         .body;
-    let extension = args.output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let format = if matches!(extension.as_str(), "jpg" | "jpeg") { ImageFormat::Jpeg } else { ImageFormat::Png };
+    let extension = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let format = if matches!(extension.as_str(), "jpg" | "jpeg") {
+        ImageFormat::Jpeg
+    } else {
+        ImageFormat::Png
+    };
     let frame = bus
         .query::<FrameRequest, Frame>(
             &bus.keys().frame(&device, &meta.frame_id),
-            FrameRequest { format, max_side: args.max_side },
+            FrameRequest {
+                format,
+                max_side: args.max_side,
+            },
             timeout,
         )
         .await
