@@ -68,7 +68,11 @@ pub async fn ask_action(
                 if !parsed.repairs.is_empty() {
                     tracing::debug!(repairs = ?parsed.repairs, "model reply repaired");
                 }
-                if parsed.repairs.iter().any(|r| r.contains("several tool calls")) {
+                if parsed
+                    .repairs
+                    .iter()
+                    .any(|r| r.contains("several tool calls"))
+                {
                     tracing::warn!("the model gave several tool calls; the first one is used");
                 }
                 let action = contract.to_device_action(&parsed.action_in_model_space);
@@ -176,11 +180,15 @@ pub fn tool_arguments(action: &ModelAction) -> Value {
         ModelAction::LongPress {
             coordinate,
             time_ms,
-        } => json!({"action": "long_press", "coordinate": point_json(*coordinate), "time": secs(*time_ms)}),
+        } => {
+            json!({"action": "long_press", "coordinate": point_json(*coordinate), "time": secs(*time_ms)})
+        }
         ModelAction::Swipe {
             coordinate,
             coordinate2,
-        } => json!({"action": "swipe", "coordinate": point_json(*coordinate), "coordinate2": point_json(*coordinate2)}),
+        } => {
+            json!({"action": "swipe", "coordinate": point_json(*coordinate), "coordinate2": point_json(*coordinate2)})
+        }
         ModelAction::Type { text } => json!({"action": "type", "text": text}),
         ModelAction::ClearText => json!({"action": "clear_text"}),
         ModelAction::SystemButton { button } => {
@@ -228,7 +236,9 @@ pub fn labelled_field(text: &str, label: &str) -> Option<String> {
         let name = cleaned[..colon].trim_end_matches('*').trim();
         if name.is_empty()
             || name.len() > 30
-            || !name.chars().all(|c| c.is_ascii_alphabetic() || c == ' ' || c == '_')
+            || !name
+                .chars()
+                .all(|c| c.is_ascii_alphabetic() || c == ' ' || c == '_')
         {
             return None;
         }
@@ -285,7 +295,10 @@ mod tests {
     #[test]
     fn labelled_fields_are_read() {
         let reply = "**Verdict:** no_change\nError: the tap missed\nthe button is lower\nOther: x";
-        assert_eq!(labelled_field(reply, "verdict").as_deref(), Some("no_change"));
+        assert_eq!(
+            labelled_field(reply, "verdict").as_deref(),
+            Some("no_change")
+        );
         assert_eq!(
             labelled_field(reply, "Error").as_deref(),
             Some("the tap missed\nthe button is lower")

@@ -36,7 +36,12 @@ pub struct ImageData {
 
 impl std::fmt::Debug for ImageData {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "ImageData({}, {} bytes)", self.mime.as_str(), self.bytes.len())
+        write!(
+            f,
+            "ImageData({}, {} bytes)",
+            self.mime.as_str(),
+            self.bytes.len()
+        )
     }
 }
 
@@ -132,7 +137,10 @@ impl ChatMessage {
     }
 
     /// A user message of text followed by images, in order.
-    pub fn user_with_images(text: impl Into<String>, images: impl IntoIterator<Item = ImageData>) -> Self {
+    pub fn user_with_images(
+        text: impl Into<String>,
+        images: impl IntoIterator<Item = ImageData>,
+    ) -> Self {
         let mut content = vec![ContentPart::Text(text.into())];
         content.extend(images.into_iter().map(ContentPart::Image));
         Self {
@@ -165,7 +173,10 @@ mod tests {
         assert_eq!(v["role"], "user");
         assert_eq!(v["content"][0]["type"], "text");
         assert_eq!(v["content"][1]["type"], "image_url");
-        assert_eq!(v["content"][1]["image_url"]["url"], "data:image/png;base64,AQID");
+        assert_eq!(
+            v["content"][1]["image_url"]["url"],
+            "data:image/png;base64,AQID"
+        );
         let v = serde_json::to_value(ChatMessage::system("hi")).unwrap();
         assert_eq!(v["content"], "hi");
     }

@@ -293,12 +293,14 @@ impl ModelClient {
             });
         }
         let bytes = response.bytes().await.map_err(|e| self.transport(e))?;
-        let parsed: CompletionResponse = serde_json::from_slice(&bytes).map_err(|e| {
-            ModelError::InvalidResponse {
+        let parsed: CompletionResponse =
+            serde_json::from_slice(&bytes).map_err(|e| ModelError::InvalidResponse {
                 url: url.clone(),
-                detail: format!("{e}; body starts: {}", snippet(&String::from_utf8_lossy(&bytes))),
-            }
-        })?;
+                detail: format!(
+                    "{e}; body starts: {}",
+                    snippet(&String::from_utf8_lossy(&bytes))
+                ),
+            })?;
         self.reply_from(parsed).map_err(AttemptError::from)
     }
 
@@ -319,7 +321,10 @@ impl ModelClient {
         if let Some(calls) = message.tool_calls {
             for call in calls {
                 let function = call.get("function").cloned().unwrap_or(Value::Null);
-                let name = function.get("name").and_then(Value::as_str).unwrap_or("mobile_use");
+                let name = function
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .unwrap_or("mobile_use");
                 let arguments = match function.get("arguments") {
                     Some(Value::String(s)) => s.clone(),
                     Some(other) => other.to_string(),

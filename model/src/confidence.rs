@@ -24,21 +24,19 @@ pub struct TokenLogprob {
 pub fn action_type_span(text: &str) -> Option<Range<usize>> {
     let bytes = text.as_bytes();
     let lower = text.to_ascii_lowercase();
-    let call = lower
-        .find("<tool_call>")
-        .or_else(|| {
-            // A bare object: the first `{` whose object mentions `action`.
-            let mut from = 0;
-            while let Some(rel) = lower[from..].find('{') {
-                let start = from + rel;
-                let end = balanced_end(text, start).unwrap_or(text.len());
-                if lower[start..end].contains("action") {
-                    return Some(start);
-                }
-                from = start + 1;
+    let call = lower.find("<tool_call>").or_else(|| {
+        // A bare object: the first `{` whose object mentions `action`.
+        let mut from = 0;
+        while let Some(rel) = lower[from..].find('{') {
+            let start = from + rel;
+            let end = balanced_end(text, start).unwrap_or(text.len());
+            if lower[start..end].contains("action") {
+                return Some(start);
             }
-            None
-        })?;
+            from = start + 1;
+        }
+        None
+    })?;
     let mut search = call;
     loop {
         let rel = lower[search..].find("action")?;

@@ -57,7 +57,11 @@ pub enum ModelFamily {
     #[serde(rename = "qwen3-vl", alias = "qwen3_vl", alias = "qwen3vl")]
     Qwen3Vl,
     /// Normalized 0..=1000 on both axes (UI-TARS style and many others).
-    #[serde(rename = "normalized-1000", alias = "normalized_1000", alias = "normalized")]
+    #[serde(
+        rename = "normalized-1000",
+        alias = "normalized_1000",
+        alias = "normalized"
+    )]
     Normalized1000,
     /// Plain device pixels of the screenshot as sent.
     #[serde(rename = "pixels")]
@@ -199,7 +203,14 @@ mod tests {
     fn debug_masks_the_api_key() {
         let mut config = ModelConfig::new("http://x/v1", "m");
         config.api_key = Some(ApiKey::new("sk-live-secret-123456789"));
-        let shown = format!("{config:?} {}", config.api_key.as_ref().map(|k| k.to_string()).unwrap_or_default());
+        let shown = format!(
+            "{config:?} {}",
+            config
+                .api_key
+                .as_ref()
+                .map(|k| k.to_string())
+                .unwrap_or_default()
+        );
         assert!(!shown.contains("sk-live-secret"), "{shown}");
         assert!(shown.contains("***6789"), "{shown}");
         let json = serde_json::to_string(&config).unwrap();

@@ -44,18 +44,42 @@ pub struct ModelSpace {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "action", rename_all = "snake_case")]
 pub enum ModelAction {
-    Key { text: String },
-    Click { coordinate: ModelPoint },
-    LongPress { coordinate: ModelPoint, time_ms: u32 },
-    Swipe { coordinate: ModelPoint, coordinate2: ModelPoint },
-    Type { text: String },
+    Key {
+        text: String,
+    },
+    Click {
+        coordinate: ModelPoint,
+    },
+    LongPress {
+        coordinate: ModelPoint,
+        time_ms: u32,
+    },
+    Swipe {
+        coordinate: ModelPoint,
+        coordinate2: ModelPoint,
+    },
+    Type {
+        text: String,
+    },
     ClearText,
-    SystemButton { button: mobileuse_protocol::messages::SystemButton },
-    Open { text: String },
-    Wait { time_ms: u32 },
-    TakeNote { text: String },
-    Answer { text: String },
-    Terminate { status: mobileuse_protocol::messages::TerminateStatus },
+    SystemButton {
+        button: mobileuse_protocol::messages::SystemButton,
+    },
+    Open {
+        text: String,
+    },
+    Wait {
+        time_ms: u32,
+    },
+    TakeNote {
+        text: String,
+    },
+    Answer {
+        text: String,
+    },
+    Terminate {
+        status: mobileuse_protocol::messages::TerminateStatus,
+    },
 }
 
 impl ModelAction {

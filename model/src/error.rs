@@ -154,8 +154,6 @@ impl ParseError {
                 "The coordinate ({x}, {y}) of \"{action}\" is outside the screen; {range}."
             ),
         };
-        format!(
-            "{what} Answer again with exactly one action in this format:\n{REPLY_FORMAT}"
-        )
+        format!("{what} Answer again with exactly one action in this format:\n{REPLY_FORMAT}")
     }
 }

@@ -258,7 +258,11 @@ fn build_action(
         },
         "clear_text" => ModelAction::ClearText,
         "key" => ModelAction::Key {
-            text: required_text(args, "key", &["text", "key", "keycode", "code", "keys", "value"])?,
+            text: required_text(
+                args,
+                "key",
+                &["text", "key", "keycode", "code", "keys", "value"],
+            )?,
         },
         "press" => {
             if let Some(button) = first(args, &["button"]) {
@@ -310,7 +314,15 @@ fn build_action(
             text: required_text(
                 args,
                 "open",
-                &["text", "app", "app_name", "name", "package", "package_name", "value"],
+                &[
+                    "text",
+                    "app",
+                    "app_name",
+                    "name",
+                    "package",
+                    "package_name",
+                    "value",
+                ],
             )?,
         },
         "wait" => {
@@ -330,8 +342,10 @@ fn build_action(
             text: required_text(args, "answer", &["text", "answer", "content", "value"])?,
         },
         "terminate" => {
-            let Some(v) = first(args, &["status", "goal_status", "result", "success", "outcome"])
-            else {
+            let Some(v) = first(
+                args,
+                &["status", "goal_status", "result", "success", "outcome"],
+            ) else {
                 return Err(ParseError::MissingField {
                     action: "terminate",
                     field: "status",
@@ -461,8 +475,13 @@ fn time_ms(args: &Map<String, Value>, action: &'static str) -> Result<Option<u32
         _ => None,
     };
     match ms {
-        Some(ms) if ms.is_finite() && ms >= 0.0 && ms <= 600_000.0 => Ok(Some(ms.round() as u32)),
-        Some(ms) => Err(invalid(format!("{} s is not a usable duration", ms / 1000.0))),
+        Some(ms) if ms.is_finite() && (0.0..=600_000.0).contains(&ms) => {
+            Ok(Some(ms.round() as u32))
+        }
+        Some(ms) => Err(invalid(format!(
+            "{} s is not a usable duration",
+            ms / 1000.0
+        ))),
         None => Err(invalid(format!("`{value}` is not a number of seconds"))),
     }
 }
@@ -529,10 +548,7 @@ fn point_from(v: &Value) -> Result<ModelPoint, String> {
     match nums.as_slice() {
         [x, y] => Ok(ModelPoint::new(*x, *y)),
         [x1, y1, x2, y2] => Ok(ModelPoint::new((x1 + x2) / 2.0, (y1 + y2) / 2.0)),
-        _ => Err(format!(
-            "expected two numbers [x, y], got {}",
-            nums.len()
-        )),
+        _ => Err(format!("expected two numbers [x, y], got {}", nums.len())),
     }
 }
 

@@ -110,7 +110,8 @@ fn scan(template: &str, mut f: impl FnMut(usize, usize, &str)) {
             while j < bytes.len() && is_name_char(bytes[j]) {
                 j += 1;
             }
-            if j > i + 1 && j < bytes.len() && bytes[j] == b'}' && bytes[i + 1].is_ascii_lowercase() {
+            if j > i + 1 && j < bytes.len() && bytes[j] == b'}' && bytes[i + 1].is_ascii_lowercase()
+            {
                 f(i, j + 1, &template[i + 1..j]);
                 i = j + 1;
                 continue;
@@ -181,9 +182,16 @@ mod tests {
 
     #[test]
     fn render_errors_on_missing_unknown_and_duplicate() {
-        assert!(matches!(render("{a} {b}", &[("a", "1")]), Err(PromptError::Missing { name, .. }) if name == "b"));
-        assert!(matches!(render("{a}", &[("a", "1"), ("c", "2")]), Err(PromptError::Unknown { name, .. }) if name == "c"));
-        assert!(matches!(render("{a}", &[("a", "1"), ("a", "2")]), Err(PromptError::Duplicate { .. })));
+        assert!(
+            matches!(render("{a} {b}", &[("a", "1")]), Err(PromptError::Missing { name, .. }) if name == "b")
+        );
+        assert!(
+            matches!(render("{a}", &[("a", "1"), ("c", "2")]), Err(PromptError::Unknown { name, .. }) if name == "c")
+        );
+        assert!(matches!(
+            render("{a}", &[("a", "1"), ("a", "2")]),
+            Err(PromptError::Duplicate { .. })
+        ));
     }
 
     #[test]
@@ -198,14 +206,35 @@ mod tests {
     fn operator_prompt_lists_every_action_and_the_format() {
         let t = PromptRole::Operator.template();
         for action in [
-            "click", "long_press", "swipe", "type", "clear_text", "key", "system_button", "open",
-            "wait", "take_note", "answer", "terminate",
+            "click",
+            "long_press",
+            "swipe",
+            "type",
+            "clear_text",
+            "key",
+            "system_button",
+            "open",
+            "wait",
+            "take_note",
+            "answer",
+            "terminate",
         ] {
-            assert!(t.contains(&format!("`{action}`")), "operator prompt lacks {action}");
+            assert!(
+                t.contains(&format!("`{action}`")),
+                "operator prompt lacks {action}"
+            );
         }
         assert!(t.contains("<tool_call>") && t.contains("</tool_call>"));
         let names = PromptRole::Operator.placeholders();
-        for p in ["instruction", "knowledge", "history", "feedback", "progress", "resolution", "coordinate_rule"] {
+        for p in [
+            "instruction",
+            "knowledge",
+            "history",
+            "feedback",
+            "progress",
+            "resolution",
+            "coordinate_rule",
+        ] {
             assert!(names.contains(p), "operator prompt lacks {{{p}}}");
         }
     }

@@ -147,9 +147,16 @@ pub(crate) fn locate_tool_call(text: &str) -> Result<Located, ParseError> {
 
 fn looks_like_action(candidate: &str) -> bool {
     let lower = candidate.to_ascii_lowercase();
-    ["\"action", "'action", "action:", "\"arguments", "'arguments", "mobile_use"]
-        .iter()
-        .any(|k| lower.contains(k))
+    [
+        "\"action",
+        "'action",
+        "action:",
+        "\"arguments",
+        "'arguments",
+        "mobile_use",
+    ]
+    .iter()
+    .any(|k| lower.contains(k))
 }
 
 /// Where a Markdown fence opening right before `start` begins.

@@ -70,9 +70,14 @@ async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
     config.api_key = Some(ApiKey::new("sk-test-key"));
     let client = ModelClient::new(config).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let reply = within(ask_action(&client, operator_request(&contract), &contract, 2))
-        .await
-        .unwrap();
+    let reply = within(ask_action(
+        &client,
+        operator_request(&contract),
+        &contract,
+        2,
+    ))
+    .await
+    .unwrap();
     assert_eq!(
         reply.action,
         Action::Click {
@@ -92,14 +97,24 @@ async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
     assert_eq!(sent.authorization.as_deref(), Some("Bearer sk-test-key"));
     let images = sent.image_urls();
     assert_eq!(images.len(), 1);
-    assert!(images[0].starts_with("data:image/png;base64,iVBORw"), "{}", images[0]);
+    assert!(
+        images[0].starts_with("data:image/png;base64,iVBORw"),
+        "{}",
+        images[0]
+    );
     let text = sent.all_text();
-    assert!(text.contains("1092x2408"), "the resized resolution is stated");
+    assert!(
+        text.contains("1092x2408"),
+        "the resized resolution is stated"
+    );
     assert!(text.contains("Create a note called Groceries"));
     assert!(text.contains("Step 1: Open Notes"), "history is included");
     assert!(text.contains("The app opened."), "feedback is included");
     assert!(text.contains("Notes is open."), "progress is included");
-    assert!(!text.contains("{instruction}"), "every placeholder was filled");
+    assert!(
+        !text.contains("{instruction}"),
+        "every placeholder was filled"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -116,7 +131,9 @@ async fn retries_429_with_retry_after_and_500_then_succeeds() {
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let started = Instant::now();
-    let reply = within(client.chat(&[ChatMessage::user("hi")])).await.unwrap();
+    let reply = within(client.chat(&[ChatMessage::user("hi")]))
+        .await
+        .unwrap();
     assert_eq!(reply.text, "hello");
     assert_eq!(reply.attempts, 3);
     assert!(
@@ -142,7 +159,14 @@ async fn gives_up_after_max_retries_with_the_status() {
         .await
         .unwrap_err();
     assert!(
-        matches!(err, ModelError::Http { status: 503, attempts: 3, .. }),
+        matches!(
+            err,
+            ModelError::Http {
+                status: 503,
+                attempts: 3,
+                ..
+            }
+        ),
         "{err:?}"
     );
     assert_eq!(server.requests().len(), 3);
@@ -159,7 +183,9 @@ async fn a_hang_times_out_and_the_retry_succeeds() {
     let mut config = config(&server);
     config.timeout_ms = 300;
     let client = ModelClient::new(config).unwrap();
-    let reply = within(client.chat(&[ChatMessage::user("hi")])).await.unwrap();
+    let reply = within(client.chat(&[ChatMessage::user("hi")]))
+        .await
+        .unwrap();
     assert_eq!(reply.text, "after the hang");
     assert_eq!(reply.attempts, 2);
 }
@@ -179,7 +205,10 @@ async fn a_hang_every_time_is_a_timeout_error() {
     let err = within(client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap_err();
-    assert!(matches!(err, ModelError::Timeout { attempts: 2, .. }), "{err:?}");
+    assert!(
+        matches!(err, ModelError::Timeout { attempts: 2, .. }),
+        "{err:?}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread")]
@@ -210,7 +239,10 @@ async fn an_unknown_model_names_the_model_and_the_url() {
         .unwrap_err();
     let message = err.to_string();
     assert!(matches!(err, ModelError::ModelNotFound { .. }), "{err:?}");
-    assert!(message.contains("model `qwen2.5-vl-test` not served at"), "{message}");
+    assert!(
+        message.contains("model `qwen2.5-vl-test` not served at"),
+        "{message}"
+    );
     assert!(message.contains(&server.base_url()), "{message}");
 }
 
@@ -230,9 +262,14 @@ async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let reply = within(ask_action(&client, operator_request(&contract), &contract, 2))
-        .await
-        .unwrap();
+    let reply = within(ask_action(
+        &client,
+        operator_request(&contract),
+        &contract,
+        2,
+    ))
+    .await
+    .unwrap();
     assert_eq!(
         reply.action,
         Action::SystemButton {
@@ -251,7 +288,10 @@ async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
     assert_eq!(reask.message_roles(), vec!["user", "assistant", "user"]);
     let correction = reask.texts().last().cloned().unwrap_or_default();
     assert!(correction.contains("no <tool_call>"), "{correction}");
-    assert!(correction.contains("\"name\": \"mobile_use\""), "{correction}");
+    assert!(
+        correction.contains("\"name\": \"mobile_use\""),
+        "{correction}"
+    );
     assert_eq!(reask.image_urls().len(), 1, "the screenshot is still there");
 }
 
@@ -270,9 +310,14 @@ async fn replies_that_never_parse_end_in_an_error_not_an_action() {
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let err = within(ask_action(&client, operator_request(&contract), &contract, 2))
-        .await
-        .unwrap_err();
+    let err = within(ask_action(
+        &client,
+        operator_request(&contract),
+        &contract,
+        2,
+    ))
+    .await
+    .unwrap_err();
     match err {
         ModelError::Unparseable {
             attempts,
@@ -338,14 +383,24 @@ async fn confidence_is_the_mean_logprob_of_the_action_type_tokens() {
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let first = within(ask_action(&client, operator_request(&contract), &contract, 0))
-        .await
-        .unwrap();
+    let first = within(ask_action(
+        &client,
+        operator_request(&contract),
+        &contract,
+        0,
+    ))
+    .await
+    .unwrap();
     let c = first.confidence.unwrap();
     assert!((c - (-0.6)).abs() < 1e-9, "confidence {c}");
-    let second = within(ask_action(&client, operator_request(&contract), &contract, 0))
-        .await
-        .unwrap();
+    let second = within(ask_action(
+        &client,
+        operator_request(&contract),
+        &contract,
+        0,
+    ))
+    .await
+    .unwrap();
     let c = second.confidence.unwrap();
     assert!((c - (-1.5)).abs() < 1e-9, "confidence {c}");
 }
@@ -384,9 +439,14 @@ async fn no_logprobs_gives_no_confidence_and_warns_once() {
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
     for _ in 0..2 {
-        let reply = within(ask_action(&client, operator_request(&contract), &contract, 0))
-            .await
-            .unwrap();
+        let reply = within(ask_action(
+            &client,
+            operator_request(&contract),
+            &contract,
+            0,
+        ))
+        .await
+        .unwrap();
         assert_eq!(reply.confidence, None);
     }
     let logs = String::from_utf8(captured.0.lock().unwrap().clone()).unwrap();
@@ -400,7 +460,10 @@ async fn no_logprobs_gives_no_confidence_and_warns_once() {
 #[tokio::test(flavor = "multi_thread")]
 async fn roles_are_recognised_by_marker_and_by_model_name() {
     let mut script = Script::for_role("progressor", vec![ScriptEntry::reply("Progress: one")])
-        .with_role("global_reflector", vec![ScriptEntry::reply("Verdict: done")])
+        .with_role(
+            "global_reflector",
+            vec![ScriptEntry::reply("Verdict: done")],
+        )
         .with_role("default", vec![ScriptEntry::reply("plain")]);
     script
         .model_roles
@@ -416,7 +479,9 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
             ("reflections", "none"),
         ])
         .unwrap();
-    let reply = within(client.chat(&[ChatMessage::user(prompt)])).await.unwrap();
+    let reply = within(client.chat(&[ChatMessage::user(prompt)]))
+        .await
+        .unwrap();
     assert_eq!(reply.text, "Progress: one");
     let mut judge = config(&server);
     judge.model = "judge-model".to_string();
@@ -425,7 +490,9 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
         .await
         .unwrap();
     assert_eq!(reply.text, "Verdict: done");
-    let reply = within(client.chat(&[ChatMessage::user("hello")])).await.unwrap();
+    let reply = within(client.chat(&[ChatMessage::user("hello")]))
+        .await
+        .unwrap();
     assert_eq!(reply.text, "plain");
     assert!(reply.usage.prompt_tokens > 0 && reply.usage.completion_tokens > 0);
 }

@@ -45,60 +45,120 @@ fn qwen25_smart_resize_table() {
 fn qwen25_maps_to_device_on_portrait_and_landscape() {
     let c = contract(ModelFamily::Qwen25Vl, 1080, 2400);
     // The centre of the 1092x2408 image is the centre of the screen.
-    assert_eq!(c.to_device(ModelPoint::new(546.0, 1204.0)), Point { x: 540, y: 1200 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(546.0, 1204.0)),
+        Point { x: 540, y: 1200 }
+    );
     // 100/1092*1080 = 98.9 -> 99; 2000/2408*2400 = 1993.4 -> 1993.
-    assert_eq!(c.to_device(ModelPoint::new(100.0, 2000.0)), Point { x: 99, y: 1993 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(100.0, 2000.0)),
+        Point { x: 99, y: 1993 }
+    );
     // The far edge clamps to the last pixel.
-    assert_eq!(c.to_device(ModelPoint::new(1092.0, 2408.0)), Point { x: 1079, y: 2399 });
-    assert_eq!(c.to_model(Point { x: 540, y: 1200 }), ModelPoint::new(546.0, 1204.0));
+    assert_eq!(
+        c.to_device(ModelPoint::new(1092.0, 2408.0)),
+        Point { x: 1079, y: 2399 }
+    );
+    assert_eq!(
+        c.to_model(Point { x: 540, y: 1200 }),
+        ModelPoint::new(546.0, 1204.0)
+    );
 
     let c = contract(ModelFamily::Qwen25Vl, 720, 1600);
     // 364/728*720 = 360; 798/1596*1600 = 800.
-    assert_eq!(c.to_device(ModelPoint::new(364.0, 798.0)), Point { x: 360, y: 800 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(364.0, 798.0)),
+        Point { x: 360, y: 800 }
+    );
     // 700/728*720 = 692.3 -> 692; 1500/1596*1600 = 1503.8 -> 1504.
-    assert_eq!(c.to_device(ModelPoint::new(700.0, 1500.0)), Point { x: 692, y: 1504 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(700.0, 1500.0)),
+        Point { x: 692, y: 1504 }
+    );
 
     let c = contract(ModelFamily::Qwen25Vl, 2400, 1080);
     // Landscape: 2000/2408*2400 = 1993.4 -> 1993; 100/1092*1080 = 98.9 -> 99.
-    assert_eq!(c.to_device(ModelPoint::new(2000.0, 100.0)), Point { x: 1993, y: 99 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(2000.0, 100.0)),
+        Point { x: 1993, y: 99 }
+    );
 }
 
 #[test]
 fn qwen3_relative_coordinates() {
     let c = contract(ModelFamily::Qwen3Vl, 1080, 2400);
-    assert_eq!(c.to_device(ModelPoint::new(500.0, 500.0)), Point { x: 540, y: 1200 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(500.0, 500.0)),
+        Point { x: 540, y: 1200 }
+    );
     // 999/1000*1080 = 1078.9 -> 1079; 999/1000*2400 = 2397.6 -> 2398.
-    assert_eq!(c.to_device(ModelPoint::new(999.0, 999.0)), Point { x: 1079, y: 2398 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(999.0, 999.0)),
+        Point { x: 1079, y: 2398 }
+    );
     // 250/1000*720 = 180; 750/1000*1600 = 1200.
     let c = contract(ModelFamily::Qwen3Vl, 720, 1600);
-    assert_eq!(c.to_device(ModelPoint::new(250.0, 750.0)), Point { x: 180, y: 1200 });
-    assert_eq!(c.to_model(Point { x: 180, y: 1200 }), ModelPoint::new(250.0, 750.0));
+    assert_eq!(
+        c.to_device(ModelPoint::new(250.0, 750.0)),
+        Point { x: 180, y: 1200 }
+    );
+    assert_eq!(
+        c.to_model(Point { x: 180, y: 1200 }),
+        ModelPoint::new(250.0, 750.0)
+    );
     // The model never sees 1000: the last pixel maps to 999.
-    assert_eq!(c.to_model(Point { x: 719, y: 1599 }), ModelPoint::new(999.0, 999.0));
+    assert_eq!(
+        c.to_model(Point { x: 719, y: 1599 }),
+        ModelPoint::new(999.0, 999.0)
+    );
     let c = contract(ModelFamily::Qwen3Vl, 2400, 1080);
     // 100/1000*2400 = 240; 900/1000*1080 = 972.
-    assert_eq!(c.to_device(ModelPoint::new(100.0, 900.0)), Point { x: 240, y: 972 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(100.0, 900.0)),
+        Point { x: 240, y: 972 }
+    );
     assert!(c.coordinate_rule().contains("999"));
 }
 
 #[test]
 fn normalized_1000_coordinates() {
     let c = contract(ModelFamily::Normalized1000, 1080, 2400);
-    assert_eq!(c.to_device(ModelPoint::new(1000.0, 1000.0)), Point { x: 1079, y: 2399 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(1000.0, 1000.0)),
+        Point { x: 1079, y: 2399 }
+    );
     assert_eq!(c.to_device(ModelPoint::new(0.0, 0.0)), Point { x: 0, y: 0 });
     // 333/1000*1080 = 359.6 -> 360; 667/1000*2400 = 1600.8 -> 1601.
-    assert_eq!(c.to_device(ModelPoint::new(333.0, 667.0)), Point { x: 360, y: 1601 });
+    assert_eq!(
+        c.to_device(ModelPoint::new(333.0, 667.0)),
+        Point { x: 360, y: 1601 }
+    );
     let c = contract(ModelFamily::Normalized1000, 2400, 1080);
-    assert_eq!(c.to_model(Point { x: 1200, y: 540 }), ModelPoint::new(500.0, 500.0));
-    assert_eq!(c.to_model(Point { x: 2399, y: 1079 }), ModelPoint::new(1000.0, 999.0));
+    assert_eq!(
+        c.to_model(Point { x: 1200, y: 540 }),
+        ModelPoint::new(500.0, 500.0)
+    );
+    assert_eq!(
+        c.to_model(Point { x: 2399, y: 1079 }),
+        ModelPoint::new(1000.0, 999.0)
+    );
 }
 
 #[test]
 fn pixel_coordinates_are_the_identity() {
     let c = contract(ModelFamily::Pixels, 720, 1600);
-    assert_eq!(c.to_device(ModelPoint::new(719.0, 1599.0)), Point { x: 719, y: 1599 });
-    assert_eq!(c.to_device(ModelPoint::new(800.0, -3.0)), Point { x: 719, y: 0 });
-    assert_eq!(c.to_model(Point { x: 12, y: 34 }), ModelPoint::new(12.0, 34.0));
+    assert_eq!(
+        c.to_device(ModelPoint::new(719.0, 1599.0)),
+        Point { x: 719, y: 1599 }
+    );
+    assert_eq!(
+        c.to_device(ModelPoint::new(800.0, -3.0)),
+        Point { x: 719, y: 0 }
+    );
+    assert_eq!(
+        c.to_model(Point { x: 12, y: 34 }),
+        ModelPoint::new(12.0, 34.0)
+    );
     assert!(c.coordinate_rule().contains("720x1600"));
 }
 

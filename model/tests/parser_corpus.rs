@@ -30,7 +30,11 @@ struct Case {
 fn corpus_of_odd_outputs() {
     let corpus: Corpus =
         serde_json::from_str(include_str!("corpus/replies.json")).expect("corpus is valid JSON");
-    assert!(corpus.cases.len() >= 50, "the corpus has {} cases", corpus.cases.len());
+    assert!(
+        corpus.cases.len() >= 50,
+        "the corpus has {} cases",
+        corpus.cases.len()
+    );
     let contract = CoordinateContract::new(corpus.family, corpus.screen).unwrap();
     let mut failures = Vec::new();
     for case in &corpus.cases {
@@ -43,7 +47,10 @@ fn corpus_of_odd_outputs() {
                 }
                 if let Some(t) = &case.thought {
                     if &parsed.thought != t {
-                        failures.push(format!("{}: thought {:?}, want {t:?}", case.name, parsed.thought));
+                        failures.push(format!(
+                            "{}: thought {:?}, want {t:?}",
+                            case.name, parsed.thought
+                        ));
                     }
                 }
                 if let Some(d) = &case.description {
@@ -55,14 +62,23 @@ fn corpus_of_odd_outputs() {
                     }
                 }
             }
-            (Some(_), None, Err(e)) => failures.push(format!("{}: unexpected error {e}", case.name)),
+            (Some(_), None, Err(e)) => {
+                failures.push(format!("{}: unexpected error {e}", case.name))
+            }
             (None, Some(kind), Err(e)) => {
                 if e.kind() != kind {
-                    failures.push(format!("{}: error {} ({e}), want {kind}", case.name, e.kind()));
+                    failures.push(format!(
+                        "{}: error {} ({e}), want {kind}",
+                        case.name,
+                        e.kind()
+                    ));
                 }
                 let message = e.message_for_model();
                 if !message.contains("<tool_call>") {
-                    failures.push(format!("{}: correction lacks the format: {message}", case.name));
+                    failures.push(format!(
+                        "{}: correction lacks the format: {message}",
+                        case.name
+                    ));
                 }
             }
             (None, Some(kind), Ok(parsed)) => failures.push(format!(
@@ -72,7 +88,12 @@ fn corpus_of_odd_outputs() {
             _ => failures.push(format!("{}: case must give action or error", case.name)),
         }
     }
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]

@@ -254,8 +254,11 @@ pub fn role_marker(text: &str) -> Option<String> {
     text.lines().find_map(|line| {
         let rest = line.trim().strip_prefix("Role:")?;
         let name = rest.trim();
-        (!name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
-            .then(|| name.to_string())
+        (!name.is_empty()
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        .then(|| name.to_string())
     })
 }
 
@@ -292,7 +295,10 @@ async fn handle(
             .iter()
             .map(|m| json!({"id": m, "object": "model", "owned_by": "scripted"}))
             .collect();
-        return Ok(json_response(StatusCode::OK, &json!({"object": "list", "data": data})));
+        return Ok(json_response(
+            StatusCode::OK,
+            &json!({"object": "list", "data": data}),
+        ));
     }
     if method == Method::GET && path == "/scripted/requests" {
         let log = lock(&shared).log.clone();
@@ -444,7 +450,10 @@ async fn chat(
             );
             response
         }
-        Behaviour::Reply(text, spec) => json_response(StatusCode::OK, &completion(&body, &model, text, &spec, index)),
+        Behaviour::Reply(text, spec) => json_response(
+            StatusCode::OK,
+            &completion(&body, &model, text, &spec, index),
+        ),
     })
 }
 

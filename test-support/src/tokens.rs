@@ -125,6 +125,9 @@ mod tests {
         assert!(marked.contains("long"), "{toks:?}");
         assert!(!marked.contains("click"));
         // The value is split over several tokens.
-        assert!(toks.iter().filter(|(_, lp)| *lp == -3.0).count() >= 2, "{toks:?}");
+        assert!(
+            toks.iter().filter(|(_, lp)| *lp == -3.0).count() >= 2,
+            "{toks:?}"
+        );
     }
 }

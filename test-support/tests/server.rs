@@ -69,7 +69,10 @@ async fn answers_the_marked_role_with_logprobs_and_reports_usage() {
     let v: Value = serde_json::from_str(&body).unwrap();
     assert_eq!(v["choices"][0]["message"]["content"], REPLY);
     let tokens = v["choices"][0]["logprobs"]["content"].as_array().unwrap();
-    let joined: String = tokens.iter().map(|t| t["token"].as_str().unwrap()).collect();
+    let joined: String = tokens
+        .iter()
+        .map(|t| t["token"].as_str().unwrap())
+        .collect();
     assert_eq!(joined, REPLY);
     let low: Vec<&str> = tokens
         .iter()
@@ -97,15 +100,29 @@ async fn answers_the_marked_role_with_logprobs_and_reports_usage() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn repeat_last_keeps_answering() {
-    let mut script = Script::for_role("default", vec![ScriptEntry::reply("a"), ScriptEntry::reply("b")]);
+    let mut script = Script::for_role(
+        "default",
+        vec![ScriptEntry::reply("a"), ScriptEntry::reply("b")],
+    );
     script.when_exhausted = Exhausted::RepeatLast;
     let server = within(ScriptedModel::start(script)).await.unwrap();
     let addr = server.addr().to_string();
     let mut texts = Vec::new();
     for _ in 0..3 {
-        let (_, body) = within(http(&addr, "POST", "/v1/chat/completions", Some(&chat_body("x")))).await;
+        let (_, body) = within(http(
+            &addr,
+            "POST",
+            "/v1/chat/completions",
+            Some(&chat_body("x")),
+        ))
+        .await;
         let v: Value = serde_json::from_str(&body).unwrap();
-        texts.push(v["choices"][0]["message"]["content"].as_str().unwrap().to_string());
+        texts.push(
+            v["choices"][0]["message"]["content"]
+                .as_str()
+                .unwrap()
+                .to_string(),
+        );
     }
     assert_eq!(texts, vec!["a", "b", "b"]);
 }
@@ -114,7 +131,9 @@ async fn repeat_last_keeps_answering() {
 fn a_bad_entry_is_refused() {
     let mut entry = ScriptEntry::reply("x");
     entry.hang = true;
-    assert!(Script::for_role("operator", vec![entry]).validate().is_err());
+    assert!(Script::for_role("operator", vec![entry])
+        .validate()
+        .is_err());
 }
 
 #[tokio::test(flavor = "multi_thread")]
