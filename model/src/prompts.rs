@@ -195,6 +195,24 @@ mod tests {
     }
 
     #[test]
+    fn every_prompt_renders_with_exactly_its_placeholders() {
+        for role in PromptRole::ALL {
+            let names = role.placeholders();
+            assert!(!names.is_empty(), "{} has no placeholders", role.as_str());
+            let values: Vec<(&str, &str)> = names.iter().map(|n| (*n, "VALUE")).collect();
+            let text = role.render(&values).unwrap();
+            assert!(
+                placeholders(&text).is_empty(),
+                "{} left a placeholder",
+                role.as_str()
+            );
+            assert!(text.contains("VALUE"));
+            let missing = role.render(&values[1..]).unwrap_err();
+            assert!(missing.to_string().contains(role.as_str()), "{missing}");
+        }
+    }
+
+    #[test]
     fn every_prompt_names_its_role_first() {
         for role in PromptRole::ALL {
             let first = role.template().lines().next().unwrap_or_default();
