@@ -1,0 +1,382 @@
+//! The fast pixel passes: one fused diff + gray + threshold pass that writes a bit-packed mask,
+//! and the separable rectangular dilation on that mask.
+//!
+//! A [`BitMask`] row is `words_per_row` little-endian `u64` words: bit `x % 64` of word `x / 64`
+//! is pixel `x`. Bits at and beyond `width` are always zero, which is what lets the shifts below
+//! pull in "outside the frame" for free.
+
+use crate::frame::FrameView;
+
+/// OpenCV's 15-bit fixed-point RGB->gray weights (0.299, 0.587, 0.114) and its rounding:
+/// `gray = (R_WEIGHT*r + G_WEIGHT*g + B_WEIGHT*b + (1 << 14)) >> 15`. Checked against
+/// `cv2.cvtColor(.., COLOR_BGR2GRAY)` on all 2^24 inputs.
+pub(crate) const R_WEIGHT: u32 = 9798;
+pub(crate) const G_WEIGHT: u32 = 19235;
+pub(crate) const B_WEIGHT: u32 = 3735;
+pub(crate) const GRAY_SHIFT: u32 = 15;
+
+/// The weighted sum at or above which the rounded gray value exceeds `threshold_gray`:
+/// `gray > t  <=>  sum + 2^14 >= (t + 1) * 2^15`. No shift is needed per pixel.
+pub(crate) fn weighted_sum_limit(threshold_gray: u8) -> u32 {
+    ((u32::from(threshold_gray) + 1) << GRAY_SHIFT) - (1 << (GRAY_SHIFT - 1))
+}
+
+/// A binary image, one bit per pixel.
+#[derive(Clone, PartialEq, Eq)]
+pub(crate) struct BitMask {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    pub(crate) words_per_row: usize,
+    pub(crate) words: Vec<u64>,
+}
+
+impl BitMask {
+    /// An empty mask. Rows have room for `width + 1` bits so that 2x2 windows straddling the
+    /// right edge fit (see `regions`).
+    pub(crate) fn new(width: usize, height: usize) -> Self {
+        let words_per_row = width / 64 + 1;
+        Self {
+            width,
+            height,
+            words_per_row,
+            words: vec![0; words_per_row * height],
+        }
+    }
+
+    pub(crate) fn row(&self, y: usize) -> &[u64] {
+        &self.words[y * self.words_per_row..(y + 1) * self.words_per_row]
+    }
+
+    pub(crate) fn row_mut(&mut self, y: usize) -> &mut [u64] {
+        &mut self.words[y * self.words_per_row..(y + 1) * self.words_per_row]
+    }
+
+    #[cfg(test)]
+    pub(crate) fn get(&self, x: usize, y: usize) -> bool {
+        self.row(y)[x / 64] >> (x % 64) & 1 == 1
+    }
+
+    /// Sets pixels `start..end` of row `y`.
+    pub(crate) fn set_span(&mut self, y: usize, start: usize, end: usize) {
+        let row = self.row_mut(y);
+        let mut x = start;
+        while x < end {
+            let bit = x % 64;
+            let len = (64 - bit).min(end - x);
+            let ones = if len == 64 {
+                u64::MAX
+            } else {
+                ((1u64 << len) - 1) << bit
+            };
+            row[x / 64] |= ones;
+            x += len;
+        }
+    }
+
+    #[cfg(test)]
+    pub(crate) fn count_ones(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+}
+
+/// Packs eight bytes that are each 0 or 1 into the low eight bits (byte `i` -> bit `i`).
+/// The multiplier places byte `i`'s bit at position `56 + i` with no two partial products
+/// colliding, so no carries disturb the top byte.
+fn pack8(flags: &[u8]) -> u64 {
+    let mut bytes = [0u8; 8];
+    bytes.copy_from_slice(flags);
+    u64::from_le_bytes(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56
+}
+
+/// Scratch rows reused across the rows of one pass.
+#[derive(Default)]
+struct RowScratch {
+    diff: Vec<u8>,
+    flags: Vec<u8>,
+}
+
+/// Whether a pixel's difference is over the limit, from its per-channel absolute differences.
+#[inline(always)]
+fn over(dr: u32, dg: u32, db: u32, limit: u32) -> u8 {
+    u8::from(R_WEIGHT * dr + G_WEIGHT * dg + B_WEIGHT * db >= limit)
+}
+
+/// One row of the fused pass: bit `x` of `out` is set when the rounded gray value of
+/// `|before - after|` at pixel `x` exceeds the threshold. Returns the number of set bits.
+///
+/// Shaped for the auto-vectorizer: an unchanged row is one memcmp; otherwise a byte-wise
+/// absolute difference over the row, then one flag byte per pixel (for RGBA each pixel is
+/// read as one `u32`), then eight flags at a time packed into bits.
+fn threshold_row<const BA: usize, const BB: usize>(
+    before: &[u8],
+    after: &[u8],
+    limit: u32,
+    out: &mut [u64],
+    scratch: &mut RowScratch,
+) -> usize {
+    if BA == BB && before == after {
+        out.fill(0);
+        return 0;
+    }
+    let pixels = before.len() / BA;
+    let flags = &mut scratch.flags;
+    flags.clear();
+    flags.resize(pixels.div_ceil(64) * 64, 0);
+    if BA == 4 && BB == 4 {
+        scratch.diff.clear();
+        scratch
+            .diff
+            .extend(before.iter().zip(after).map(|(a, b)| a.abs_diff(*b)));
+        for (flag, d) in flags.iter_mut().zip(scratch.diff.chunks_exact(4)) {
+            let v = u32::from_le_bytes([d[0], d[1], d[2], d[3]]);
+            *flag = over(v & 0xff, v >> 8 & 0xff, v >> 16 & 0xff, limit);
+        }
+    } else {
+        for ((flag, a), b) in flags
+            .iter_mut()
+            .zip(before.chunks_exact(BA))
+            .zip(after.chunks_exact(BB))
+        {
+            let d = |c: usize| u32::from(a[c].abs_diff(b[c]));
+            *flag = over(d(0), d(1), d(2), limit);
+        }
+    }
+    let mut changed = 0;
+    for (word_out, group) in out.iter_mut().zip(flags.chunks_exact(64)) {
+        let mut word = 0u64;
+        for (i, eight) in group.chunks_exact(8).enumerate() {
+            word |= pack8(eight) << (8 * i);
+        }
+        *word_out = word;
+        changed += word.count_ones() as usize;
+    }
+    changed
+}
+
+type RowFn = fn(&[u8], &[u8], u32, &mut [u64], &mut RowScratch) -> usize;
+
+fn row_fn(before: &FrameView<'_>, after: &FrameView<'_>) -> RowFn {
+    match (
+        before.layout().bytes_per_pixel(),
+        after.layout().bytes_per_pixel(),
+    ) {
+        (4, 4) => threshold_row::<4, 4>,
+        (3, 3) => threshold_row::<3, 3>,
+        (4, _) => threshold_row::<4, 3>,
+        _ => threshold_row::<3, 4>,
+    }
+}
+
+/// The thresholded difference of two frames of equal size as a bit mask, and its pixel count.
+/// Rows above `first_row` are left empty.
+pub(crate) fn threshold_mask(
+    before: &FrameView<'_>,
+    after: &FrameView<'_>,
+    threshold_gray: u8,
+    first_row: usize,
+) -> (BitMask, usize) {
+    let (width, height) = (before.width() as usize, before.height() as usize);
+    let mut mask = BitMask::new(width, height);
+    let limit = weighted_sum_limit(threshold_gray);
+    let row_fn = row_fn(before, after);
+    let mut scratch = RowScratch::default();
+    let mut changed = 0;
+    for y in first_row..height {
+        changed += row_fn(
+            before.row(y),
+            after.row(y),
+            limit,
+            mask.row_mut(y),
+            &mut scratch,
+        );
+    }
+    (mask, changed)
+}
+
+/// Whether any pixel at or below `first_row` changed by more than `threshold_gray`; stops at
+/// the first such row.
+pub(crate) fn any_change(
+    before: &FrameView<'_>,
+    after: &FrameView<'_>,
+    threshold_gray: u8,
+    first_row: usize,
+) -> bool {
+    let width = before.width() as usize;
+    let limit = weighted_sum_limit(threshold_gray);
+    let mut scratch = vec![0u64; width / 64 + 1];
+    let row_fn = row_fn(before, after);
+    let mut row_scratch = RowScratch::default();
+    (first_row..before.height() as usize).any(|y| {
+        row_fn(
+            before.row(y),
+            after.row(y),
+            limit,
+            &mut scratch,
+            &mut row_scratch,
+        ) > 0
+    })
+}
+
+/// `row[x] |= row[x + shift]` for every bit, in place (ascending words read only words not yet
+/// written). Bits shifted in from beyond the row are zero.
+fn or_from_right(row: &mut [u64], shift: usize) {
+    let (words, bits) = (shift / 64, shift % 64);
+    let n = row.len();
+    for i in 0..n {
+        let lo = row.get(i + words).copied().unwrap_or(0);
+        let hi = row.get(i + words + 1).copied().unwrap_or(0);
+        let pulled = if bits == 0 {
+            lo
+        } else {
+            lo >> bits | hi << (64 - bits)
+        };
+        row[i] |= pulled;
+    }
+}
+
+/// `row[x] |= row[x - shift]` for every bit, in place (descending words). Bits shifted in from
+/// before the row start are zero.
+fn or_from_left(row: &mut [u64], shift: usize) {
+    let (words, bits) = (shift / 64, shift % 64);
+    for i in (0..row.len()).rev() {
+        let hi = i.checked_sub(words).map_or(0, |j| row[j]);
+        let lo = i.checked_sub(words + 1).map_or(0, |j| row[j]);
+        let pulled = if bits == 0 {
+            hi
+        } else {
+            hi << bits | lo >> (64 - bits)
+        };
+        row[i] |= pulled;
+    }
+}
+
+/// Turns `v` into its running OR over windows of `len` elements, by doubling: after the loop
+/// each element holds the OR of `step` elements, and one more OR at distance `len - step`
+/// (which is `< step`) covers the window exactly. `or_at(d)` ORs in the value at distance `d`.
+fn window_or(len: usize, mut or_at: impl FnMut(usize)) {
+    let mut step = 1;
+    while step * 2 <= len {
+        or_at(step);
+        step *= 2;
+    }
+    if step < len {
+        or_at(len - step);
+    }
+}
+
+/// Dilation by a `kernel_px` x `kernel_px` rectangle with OpenCV's default anchor
+/// `a = kernel_px / 2`: `out(x, y) = max in(x + i - a, y + j - a)` over `0 <= i, j < kernel_px`,
+/// pixels outside the frame counting as 0. So a changed pixel grows `kernel_px - 1 - a` pixels
+/// left/up and `a` pixels right/down (9 and 10 for a 20x20 kernel).
+///
+/// Separable: a horizontal pass then a vertical one. Each pass is a backward window of `a + 1`
+/// (OR of `x - a ..= x`) followed by a forward window of `kernel_px - a` (OR of
+/// `x ..= x + kernel_px - 1 - a`), which composes to `x - a ..= x + kernel_px - 1 - a`.
+pub(crate) fn dilate(mask: &mut BitMask, kernel_px: usize) {
+    let kernel_px = kernel_px.max(1);
+    let anchor = kernel_px / 2;
+    let back = anchor + 1;
+    let forward = kernel_px - anchor;
+    let (width, height, wpr) = (mask.width, mask.height, mask.words_per_row);
+    let tail_mask = if width % 64 == 0 {
+        0
+    } else {
+        u64::MAX >> (64 - width % 64)
+    };
+
+    let mut nonempty = vec![false; height];
+    for (y, row) in mask.words.chunks_exact_mut(wpr).enumerate() {
+        if row.iter().all(|&w| w == 0) {
+            continue;
+        }
+        nonempty[y] = true;
+        window_or(back, |d| or_from_left(row, d));
+        window_or(forward, |d| or_from_right(row, d));
+        // Drop what spilled past the right edge.
+        row[width / 64] &= tail_mask;
+        for w in &mut row[width / 64 + 1..] {
+            *w = 0;
+        }
+    }
+
+    // Vertical backward window: row[y] |= row[y - d], descending so sources are unmodified.
+    window_or(back, |d| {
+        for y in (d..height).rev() {
+            if nonempty[y - d] {
+                or_rows(&mut mask.words, wpr, y, y - d);
+                nonempty[y] = true;
+            }
+        }
+    });
+    // Vertical forward window: row[y] |= row[y + d], ascending.
+    window_or(forward, |d| {
+        for y in 0..height.saturating_sub(d) {
+            if nonempty[y + d] {
+                or_rows(&mut mask.words, wpr, y, y + d);
+                nonempty[y] = true;
+            }
+        }
+    });
+}
+
+/// `words[dst row] |= words[src row]`.
+fn or_rows(words: &mut [u64], wpr: usize, dst: usize, src: usize) {
+    let (dst_row, src_row) = if dst < src {
+        let (head, tail) = words.split_at_mut(src * wpr);
+        (&mut head[dst * wpr..(dst + 1) * wpr], &tail[..wpr])
+    } else {
+        let (head, tail) = words.split_at_mut(dst * wpr);
+        (&mut tail[..wpr], &head[src * wpr..(src + 1) * wpr])
+    };
+    for (d, s) in dst_row.iter_mut().zip(src_row) {
+        *d |= s;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pack8_maps_byte_i_to_bit_i() {
+        for bits in 0u32..256 {
+            let flags: Vec<u8> = (0..8).map(|i| ((bits >> i) & 1) as u8).collect();
+            assert_eq!(pack8(&flags), u64::from(bits));
+        }
+    }
+
+    #[test]
+    fn limit_matches_rounded_gray() {
+        for t in [0u8, 5, 100, 254, 255] {
+            let limit = weighted_sum_limit(t);
+            for sum in [limit.saturating_sub(1), limit] {
+                let gray = (sum + (1 << 14)) >> GRAY_SHIFT;
+                assert_eq!(gray > u32::from(t), sum >= limit, "t={t} sum={sum}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_single_pixel_grows_nine_up_left_and_ten_down_right() {
+        let mut mask = BitMask::new(200, 70);
+        mask.set_span(30, 100, 101);
+        dilate(&mut mask, 20);
+        let xs: Vec<usize> = (0..200).filter(|&x| mask.get(x, 30)).collect();
+        let ys: Vec<usize> = (0..70).filter(|&y| mask.get(100, y)).collect();
+        assert_eq!((xs[0], xs[xs.len() - 1], xs.len()), (91, 110, 20));
+        assert_eq!((ys[0], ys[ys.len() - 1], ys.len()), (21, 40, 20));
+        assert_eq!(mask.count_ones(), 400);
+    }
+
+    #[test]
+    fn dilation_is_clipped_at_the_frame_edges() {
+        let mut mask = BitMask::new(64, 5);
+        mask.set_span(0, 0, 1);
+        mask.set_span(4, 63, 64);
+        dilate(&mut mask, 20);
+        assert!(mask.get(10, 4) && !mask.get(11, 0));
+        assert!(mask.get(54, 0) && !mask.get(53, 4));
+        assert_eq!(mask.words.iter().filter(|&&w| w != 0).count(), 5);
+        assert!(mask.words.chunks_exact(2).all(|row| row[1] == 0));
+    }
+}
