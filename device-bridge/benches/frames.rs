@@ -95,6 +95,48 @@ async fn main() {
         }
     }
 
+    // 2b. The same with a screen that changes before every frame (the clock ticks), so the
+    //     phone renders again and `screencap -p` encodes again, as a real phone always does.
+    let mut reference_changing = Vec::new();
+    let mut bridge_changing = Vec::new();
+    for i in 0..FRAMES {
+        phone.with_phone(|p| p.set_clock(10, (i * 2) as u8));
+        let t = Instant::now();
+        let out = Command::new("adb")
+            .args(["-P", &port, "-s", &serial, "exec-out", "screencap", "-p"])
+            .output()
+            .expect("adb");
+        assert!(out.stdout.starts_with(b"\x89PNG"));
+        reference_changing.push(ms(t.elapsed()));
+        phone.with_phone(|p| p.set_clock(10, (i * 2 + 1) as u8));
+        let t = Instant::now();
+        let meta = rig
+            .bus
+            .query::<CaptureRequest, FrameMeta>(
+                &rig.bus.keys().capture(&dev),
+                CaptureRequest { settle: None },
+                common::STEP,
+            )
+            .await
+            .expect("capture")
+            .body;
+        let frame = rig
+            .bus
+            .query::<FrameRequest, Frame>(
+                &rig.bus.keys().frame(&dev, &meta.frame_id),
+                FrameRequest {
+                    format: ImageFormat::Png,
+                    max_side: None,
+                },
+                common::STEP,
+            )
+            .await
+            .expect("frame")
+            .body;
+        assert!(frame.bytes.starts_with(b"\x89PNG"));
+        bridge_changing.push(ms(t.elapsed()));
+    }
+
     // 3. Per action: the bridge's settle wait vs `adb shell input` + a fixed 2 s sleep.
     let mut settle = Vec::new();
     let mut bridge_action = Vec::new();
@@ -137,7 +179,7 @@ async fn main() {
     type Row<'a> = (&'a str, &'a str, (f64, f64), (f64, f64));
     let rows: Vec<Row> = vec![
         (
-            "frame (screenshot bytes)",
+            "frame, screen unchanged",
             "bridge capture + fetch PNG  vs  adb exec-out screencap -p",
             stats(&mut capture_png),
             stats(&mut reference.clone()),
@@ -149,8 +191,14 @@ async fn main() {
             stats(&mut reference.clone()),
         ),
         (
+            "frame, screen changed",
+            "bridge capture + fetch PNG  vs  adb exec-out screencap -p",
+            stats(&mut bridge_changing),
+            stats(&mut reference_changing),
+        ),
+        (
             "frame id only",
-            "bridge capture (raw, cached)  vs  adb exec-out screencap -p",
+            "bridge capture (raw, frame id back)  vs  adb exec-out screencap -p",
             stats(&mut capture_only),
             stats(&mut reference),
         ),

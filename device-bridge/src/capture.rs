@@ -162,12 +162,8 @@ pub fn encode(
             let w = ((u64::from(pixels.width) * u64::from(max)) / u64::from(longest)).max(1) as u32;
             let h =
                 ((u64::from(pixels.height) * u64::from(max)) / u64::from(longest)).max(1) as u32;
-            Some(image::imageops::resize(
-                &image,
-                w,
-                h,
-                image::imageops::FilterType::Triangle,
-            ))
+            // Area averaging: fast, and what a model's own resize would see.
+            Some(image::imageops::thumbnail(&image, w, h))
         }
         _ => None,
     };
@@ -194,10 +190,10 @@ pub fn encode(
             .map_err(|e| CaptureError::Encode(e.to_string()))?;
         }
         ImageFormat::Jpeg => {
-            let rgb: Vec<u8> = raw
-                .chunks_exact(4)
-                .flat_map(|p| [p[0], p[1], p[2]])
-                .collect();
+            // Through the image crate (optimised even in debug builds of this crate).
+            let rgba = image::RgbaImage::from_raw(width, height, raw.to_vec())
+                .ok_or_else(|| CaptureError::Encode("scaled image has the wrong size".into()))?;
+            let rgb = image::DynamicImage::ImageRgba8(rgba).into_rgb8().into_raw();
             let encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 85);
             image::ImageEncoder::write_image(
                 encoder,
@@ -220,6 +216,9 @@ pub struct CachedFrame {
     pub meta: FrameMeta,
     pixels: Mutex<Option<Arc<Pixels>>>,
     png: OnceCell<Arc<Vec<u8>>>,
+    /// Set when newer frames push this one out of the raw window: drop the pixels once
+    /// the PNG exists.
+    stale: std::sync::atomic::AtomicBool,
 }
 
 impl CachedFrame {
@@ -228,6 +227,7 @@ impl CachedFrame {
             meta,
             pixels: Mutex::new(Some(pixels)),
             png: OnceCell::new(),
+            stale: std::sync::atomic::AtomicBool::new(false),
         })
     }
 
@@ -255,11 +255,31 @@ impl CachedFrame {
             .cloned()
     }
 
-    /// Encodes the PNG, then lets the pixels go (the cache keeps only compressed frames).
+    /// Encodes the PNG; drops the pixels if the frame is already stale.
     pub async fn compact(&self) -> Result<(), CaptureError> {
         self.png().await?;
-        *self.pixels.lock().unwrap_or_else(PoisonError::into_inner) = None;
+        if self.stale.load(std::sync::atomic::Ordering::SeqCst) {
+            self.release_pixels();
+        }
         Ok(())
+    }
+
+    /// Marks the frame as old: its pixels go as soon as its PNG exists (the cache then
+    /// holds it compressed only).
+    pub fn mark_stale(&self) {
+        self.stale.store(true, std::sync::atomic::Ordering::SeqCst);
+        if self.png.initialized() {
+            self.release_pixels();
+        }
+    }
+
+    fn release_pixels(&self) {
+        *self.pixels.lock().unwrap_or_else(PoisonError::into_inner) = None;
+    }
+
+    /// Whether the raw pixels are still held.
+    pub fn holds_pixels(&self) -> bool {
+        self.fresh_pixels().is_some()
     }
 
     /// The frame in `format`, downscaled to `max_side` if asked: `(bytes, width, height)`.
@@ -290,7 +310,12 @@ impl CachedFrame {
     }
 }
 
-/// The last `capacity` frames of one device, by id.
+/// Frames whose raw pixels stay in memory (the ones callers fetch right after an action),
+/// so re-encoding them (JPEG, downscaled) skips a PNG decode.
+pub const RAW_WINDOW_FRAMES: usize = 2;
+
+/// The last `capacity` frames of one device, by id; the newest [`RAW_WINDOW_FRAMES`] keep
+/// their pixels, older ones only their PNG.
 #[derive(Debug)]
 pub struct FrameCache {
     capacity: usize,
@@ -316,6 +341,15 @@ impl FrameCache {
         let id = frame.meta.frame_id.clone();
         if inner.frames.insert(id.clone(), frame).is_none() {
             inner.order.push_back(id);
+        }
+        if let Some(old) = inner
+            .order
+            .len()
+            .checked_sub(RAW_WINDOW_FRAMES + 1)
+            .and_then(|i| inner.order.get(i))
+            .and_then(|id| inner.frames.get(id))
+        {
+            old.mark_stale();
         }
         while inner.order.len() > self.capacity {
             if let Some(old) = inner.order.pop_front() {
@@ -423,6 +457,28 @@ mod tests {
         let (small, w, h) = frame.render(ImageFormat::Rgba8, Some(2)).await.unwrap();
         assert_eq!((w, h, small.len()), (2, 1, 8));
         assert!(frame.render(ImageFormat::Webp, None).await.is_err());
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn only_the_newest_frames_keep_their_pixels() {
+        let cache = FrameCache::new(8);
+        let px = Arc::new(Pixels {
+            width: 4,
+            height: 2,
+            rgba: vec![7; 32],
+        });
+        let frames: Vec<_> = ["a", "b", "c", "d"]
+            .iter()
+            .map(|id| CachedFrame::new(meta(id), px.clone()))
+            .collect();
+        for f in &frames {
+            cache.insert(f.clone());
+            f.compact().await.unwrap();
+        }
+        let held: Vec<bool> = frames.iter().map(|f| f.holds_pixels()).collect();
+        assert_eq!(held, vec![false, false, true, true]);
+        let (png, _, _) = frames[0].render(ImageFormat::Rgba8, None).await.unwrap();
+        assert_eq!(png, vec![7; 32], "old frames re-render from their PNG");
     }
 
     #[test]
