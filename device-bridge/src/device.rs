@@ -418,7 +418,7 @@ impl Device {
     /// Executes `request` at most once per action id (see [`OnceTable`]).
     pub async fn act(&self, request: ActionRequest) -> ActionOutcome {
         let id = request.action_id.clone();
-        let span = tracing::info_span!("act", device = %self.serial, action_id = %id, action = request.action.name());
+        let span = tracing::info_span!("act", action_id = %id, action = request.action.name());
         self.once
             .run(&id, || self.execute(request).instrument(span))
             .await

@@ -42,7 +42,8 @@ fn service_error(e: &BridgeError) -> ServiceError {
 pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusError> {
     let keys = bus.keys().clone();
     let serial = device.serial.clone();
-    let span = tracing::info_span!("device", device = %serial);
+    // Called inside the device span (see `bridge`); handler tasks carry it on.
+    let span = tracing::Span::current();
 
     let d = device.clone();
     let act_span = span.clone();
