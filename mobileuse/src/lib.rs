@@ -8,6 +8,7 @@
 pub mod act;
 pub mod devices;
 pub mod monitor;
+pub mod run;
 pub mod screenshot;
 pub mod up;
 
@@ -34,6 +35,8 @@ pub enum Command {
     Monitor(monitor::MonitorArgs),
     /// Start a local stack: a Zenoh router and every role as a child process.
     Up(up::UpArgs),
+    /// Run a task: submit it to an operator and follow its steps until it ends.
+    Run(run::RunArgs),
     /// Run only a Zenoh router (what `deploy/compose.yaml` runs as its `router` service).
     Router(up::RouterArgs),
     /// List the phones the device bridges serve.
@@ -60,6 +63,7 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             monitor::run(&bus, args, shutdown).await?;
         }
         Command::Up(args) => up::run(&common, args, shutdown).await?,
+        Command::Run(args) => return run::run(&common, args, shutdown).await,
         Command::Router(args) => up::router(&common, args, shutdown).await?,
         Command::Devices(args) => {
             let bus = open(&common, &shutdown).await?;

@@ -107,70 +107,125 @@ const STACK: &[ChildSpec] = &[
 ];
 
 pub async fn run(common: &Common, args: UpArgs, shutdown: Shutdown) -> anyhow::Result<()> {
-    let listen = args
-        .router_listen
-        .clone()
-        .or_else(|| common.bus.listen.first().cloned())
-        .unwrap_or_else(|| mobileuse_protocol::bus::DEFAULT_ROUTER.to_owned());
-    let bin_dir = match args.bin_dir {
-        Some(dir) => dir,
-        None => std::env::current_exe()?
-            .parent()
-            .context("executable has no directory")?
-            .to_owned(),
-    };
-    for spec in STACK {
-        let path = bin_dir.join(spec.binary);
-        if !path.exists() {
-            bail!(
-                "{} not found in {}; build the workspace first (`cargo build --workspace`) or pass --bin-dir",
-                spec.binary,
-                bin_dir.display()
-            );
-        }
-    }
-
-    let router = open_router(common, &listen).await?;
-    let connect = listen.replace("0.0.0.0", "127.0.0.1");
-
-    let mut children = Vec::new();
-    for spec in STACK {
-        match spawn(&bin_dir, spec, &connect, &common.bus.root) {
-            Ok(child) => children.push((spec.name, child)),
-            Err(e) => {
-                error!("{e:#}");
-                stop_all(&mut children, Duration::from_secs(args.grace_s)).await;
-                return Err(e);
-            }
-        }
-    }
-    info!(children = children.len(), "stack up; Ctrl-C to stop");
-
-    // Wait for shutdown, noting children that die on their own.
-    let mut watch = tokio::time::interval(Duration::from_millis(500));
-    loop {
-        tokio::select! {
-            () = shutdown.wait() => break,
-            _ = watch.tick() => {
-                for (name, child) in &mut children {
-                    if let Ok(Some(status)) = child.try_wait() {
-                        warn!(child = *name, %status, "exited on its own");
-                    }
-                }
-                children.retain_mut(|(_, child)| !matches!(child.try_wait(), Ok(Some(_))));
-            }
-        }
-    }
-    stop_all(&mut children, Duration::from_secs(args.grace_s)).await;
-    let _ = tokio::time::timeout(Duration::from_secs(1), router.session().close()).await;
+    let grace = Duration::from_secs(args.grace_s);
+    let mut stack = Stack::start(common, &args, &[]).await?;
+    info!(children = stack.children.len(), "stack up; Ctrl-C to stop");
+    stack.wait(&shutdown).await;
+    stack.stop(grace).await;
     info!("stack stopped");
     Ok(())
 }
 
-fn spawn(bin_dir: &Path, spec: &ChildSpec, connect: &str, root: &str) -> anyhow::Result<Child> {
+/// A running local stack: the router in this process and one child per role.
+pub struct Stack {
+    router: Bus,
+    /// Where the children connect (and clients of this stack should too).
+    pub connect: String,
+    children: Vec<(&'static str, Child)>,
+}
+
+impl Stack {
+    /// Starts the router and every role. `bridge_args` go to the device bridge (e.g.
+    /// `--adb-connect 127.0.0.1:6520` for a simulated phone).
+    pub async fn start(
+        common: &Common,
+        args: &UpArgs,
+        bridge_args: &[String],
+    ) -> anyhow::Result<Stack> {
+        let listen = args
+            .router_listen
+            .clone()
+            .or_else(|| common.bus.listen.first().cloned())
+            .unwrap_or_else(|| mobileuse_protocol::bus::DEFAULT_ROUTER.to_owned());
+        let bin_dir = match &args.bin_dir {
+            Some(dir) => dir.clone(),
+            None => sibling_dir()?,
+        };
+        for spec in STACK {
+            let path = bin_dir.join(spec.binary);
+            if !path.exists() {
+                bail!(
+                    "{} not found in {}; build the workspace first (`cargo build --workspace`) or pass --bin-dir",
+                    spec.binary,
+                    bin_dir.display()
+                );
+            }
+        }
+        let router = open_router(common, &listen).await?;
+        let connect = listen.replace("0.0.0.0", "127.0.0.1");
+        let mut stack = Stack {
+            router,
+            connect,
+            children: Vec::new(),
+        };
+        for spec in STACK {
+            let extra: &[String] = if spec.name == "device-bridge" {
+                bridge_args
+            } else {
+                &[]
+            };
+            match spawn(&bin_dir, spec, extra, &stack.connect, &common.bus.root) {
+                Ok(child) => stack.children.push((spec.name, child)),
+                Err(e) => {
+                    error!("{e:#}");
+                    stack.stop(Duration::from_secs(args.grace_s)).await;
+                    return Err(e);
+                }
+            }
+        }
+        Ok(stack)
+    }
+
+    /// The router's session, for clients inside this process.
+    pub fn bus(&self) -> &Bus {
+        &self.router
+    }
+
+    /// Waits for shutdown, noting children that die on their own.
+    pub async fn wait(&mut self, shutdown: &Shutdown) {
+        let mut watch = tokio::time::interval(Duration::from_millis(500));
+        loop {
+            tokio::select! {
+                () = shutdown.wait() => break,
+                _ = watch.tick() => {
+                    self.children.retain_mut(|(name, child)| match child.try_wait() {
+                        Ok(Some(status)) => {
+                            warn!(child = *name, %status, "exited on its own");
+                            false
+                        }
+                        _ => true,
+                    });
+                }
+            }
+        }
+    }
+
+    /// SIGTERM to every child, SIGKILL to those still running after `grace`, then the router.
+    pub async fn stop(&mut self, grace: Duration) {
+        stop_all(&mut self.children, grace).await;
+        let _ = tokio::time::timeout(Duration::from_secs(1), self.router.session().close()).await;
+    }
+}
+
+/// The directory of this executable, where the workspace's other binaries are built.
+pub fn sibling_dir() -> anyhow::Result<PathBuf> {
+    Ok(std::env::current_exe()?
+        .parent()
+        .context("executable has no directory")?
+        .to_owned())
+}
+
+fn spawn(
+    bin_dir: &Path,
+    spec: &ChildSpec,
+    extra: &[String],
+    connect: &str,
+    root: &str,
+) -> anyhow::Result<Child> {
     let mut command = Command::new(bin_dir.join(spec.binary));
     command
         .args(spec.args)
+        .args(extra)
         .args(["--mode", "client", "--connect", connect, "--bus-root", root])
         .args(["--instance", &format!("{}-1", spec.name)])
         .stdin(Stdio::null())

@@ -1,14 +1,241 @@
-//! the Operator: owns each task from instruction to result: frames from the bridge, model calls, actions, reflection on demand, the journal that lets a restarted operator resume.
+//! The Operator: owns each task from instruction to result.
 //!
-//! Today the process joins the bus, declares its liveliness token and waits for shutdown;
-//! its behaviour is added by the issue that owns this role (see ARCHITECTURE.md).
+//! - [`run`]: the service. Serves `svc/operator/{instance}` (a `TaskRequest` gets a
+//!   `TaskAccepted`), resumes the unfinished tasks of its journal at start, and runs each task
+//!   in its own Tokio task.
+//! - [`task`]: one task's step loop (DESIGN.md section 4): frame, model call, action,
+//!   reflections on demand, progress, journal.
+//! - [`triggers`]: when the Trajectory Reflector is asked.
+//! - [`journal`]: the per-task journal that makes a killed operator resume without acting
+//!   twice.
+//!
+//! The operator is the only stateful role; its state is the journal directory.
 
-use mobileuse_protocol::Bus;
+pub mod journal;
+pub mod task;
+pub mod triggers;
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use mobileuse_model::{ModelArgs, ModelClient, ModelConfig};
+use mobileuse_protocol::{
+    Bus, Envelope, ErrorCode, Role, ServiceError, TaskAccepted, TaskId, TaskRequest, WorkerPool,
+};
 use mobileuse_runtime::shutdown::Shutdown;
+use mobileuse_runtime::Common;
+use serde::Deserialize;
+use tracing::{error, info, warn};
 
-/// Runs until `shutdown` fires.
-pub async fn run(_config: (), bus: Bus, shutdown: Shutdown) -> anyhow::Result<()> {
-    tracing::debug!(instance = %bus.sender().instance, "waiting for shutdown");
+use crate::journal::{Entry, Journal};
+use crate::task::{Pools, Shared, TaskState};
+
+/// Flags of `mobileuse-operator` beyond the common ones.
+#[derive(Debug, Clone, clap::Args)]
+pub struct OperatorArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Where task journals are kept [default: $XDG_STATE_HOME/mobileuse/journal or
+    /// ~/.local/state/mobileuse/journal].
+    #[arg(long, env = "MOBILEUSE_JOURNAL_DIR")]
+    pub journal_dir: Option<PathBuf>,
+}
+
+/// The `[operator]` table.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatorFile {
+    pub model: Option<ModelConfig>,
+    pub journal_dir: Option<PathBuf>,
+    pub max_reasks: Option<u32>,
+    pub reflector_timeout_ms: Option<u64>,
+}
+
+/// The operator's resolved settings.
+#[derive(Debug, Clone)]
+pub struct OperatorConfig {
+    /// `None`: no model configured; tasks are refused with advice.
+    pub model: Option<ModelConfig>,
+    pub journal_dir: PathBuf,
+    /// Re-asks after an unparseable reply, within one step.
+    pub max_reasks: u32,
+    /// Steps in a row without a usable action before the task fails.
+    pub max_unparseable_rounds: u32,
+    /// Deadline of one reflector or progressor request.
+    pub reflector_timeout_ms: u64,
+}
+
+fn default_journal_dir() -> PathBuf {
+    let state = std::env::var_os("XDG_STATE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/state")))
+        .unwrap_or_else(|| PathBuf::from("."));
+    state.join("mobileuse/journal")
+}
+
+impl OperatorArgs {
+    pub fn resolve(&self, common: &Common) -> anyhow::Result<OperatorConfig> {
+        let file: OperatorFile = common.file.section("operator")?;
+        Ok(OperatorConfig {
+            model: self.model.resolve(file.model),
+            journal_dir: self
+                .journal_dir
+                .clone()
+                .or(file.journal_dir)
+                .unwrap_or_else(default_journal_dir),
+            max_reasks: file.max_reasks.unwrap_or(2),
+            max_unparseable_rounds: 3,
+            reflector_timeout_ms: file.reflector_timeout_ms.unwrap_or(120_000),
+        })
+    }
+}
+
+/// `--print-config` of the operator (the API key masked by `ModelConfig`'s Debug).
+pub fn print_config(common: &Common, config: &OperatorConfig) -> String {
+    format!(
+        "{}\n[operator]\n{config:#?}",
+        mobileuse_runtime::print_common(common, &())
+    )
+}
+
+/// Serves tasks until `shutdown`. Tasks still running then stay in the journal and resume
+/// when an operator with the same journal directory starts again.
+pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow::Result<()> {
+    let journal = Journal::open(&config.journal_dir)?;
+    let model = match &config.model {
+        Some(model_config) => Some(Arc::new(ModelClient::new(model_config.clone())?)),
+        None => {
+            warn!(
+                "{}",
+                mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "operator")
+            );
+            None
+        }
+    };
+    let pools = Pools {
+        action: WorkerPool::new(&bus, Role::ActionReflector).await?,
+        trajectory: WorkerPool::new(&bus, Role::TrajectoryReflector).await?,
+        global: WorkerPool::new(&bus, Role::GlobalReflector).await?,
+        progressor: WorkerPool::new(&bus, Role::Progressor).await?,
+    };
+    let running: Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>> = Arc::default();
+    let shared = model.map(|model| {
+        Arc::new(Shared {
+            bus: bus.clone(),
+            model,
+            journal: journal.clone(),
+            config: config.clone(),
+            pools,
+        })
+    });
+
+    if let Some(shared) = &shared {
+        for (path, entries) in journal.unfinished()? {
+            match TaskState::replay(entries) {
+                Some(state) => start(shared, &running, state),
+                None => warn!(path = %path.display(), "journal without a start entry; ignored"),
+            }
+        }
+    }
+
+    let key = bus.keys().service(Role::Operator, &bus.sender().instance);
+    let service = {
+        let shared = shared.clone();
+        let running = running.clone();
+        let journal = journal.clone();
+        let instance = bus.sender().instance.clone();
+        bus.serve(&key, move |request: Envelope<TaskRequest>| {
+            let shared = shared.clone();
+            let running = running.clone();
+            let journal = journal.clone();
+            let instance = instance.clone();
+            async move { accept(shared, running, journal, instance, request.body).await }
+        })
+        .await?
+    };
+    info!(%key, journal = %config.journal_dir.display(), "operator serving tasks");
     shutdown.wait().await;
+    drop(service);
+    for (task, handle) in running.lock().expect("running tasks").drain() {
+        info!(task_id = %task, "stopping; the task resumes from its journal on the next start");
+        handle.abort();
+    }
     Ok(())
+}
+
+fn start(
+    shared: &Arc<Shared>,
+    running: &Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>>,
+    state: TaskState,
+) {
+    let task_id = state.request().task_id.clone();
+    let handle = {
+        let shared = shared.clone();
+        let running = running.clone();
+        let task_id = task_id.clone();
+        tokio::spawn(async move {
+            task::run(shared, state).await;
+            running.lock().expect("running tasks").remove(&task_id);
+        })
+    };
+    running
+        .lock()
+        .expect("running tasks")
+        .insert(task_id, handle);
+}
+
+async fn accept(
+    shared: Option<Arc<Shared>>,
+    running: Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>>,
+    journal: Journal,
+    instance: mobileuse_protocol::InstanceId,
+    request: TaskRequest,
+) -> Result<TaskAccepted, ServiceError> {
+    let Some(shared) = shared else {
+        return Err(ServiceError::new(
+            ErrorCode::Unavailable,
+            mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "operator"),
+        ));
+    };
+    if request.instruction.trim().is_empty() {
+        return Err(ServiceError::new(
+            ErrorCode::BadRequest,
+            "the instruction is empty",
+        ));
+    }
+    let task_id = request.task_id.clone();
+    if running
+        .lock()
+        .expect("running tasks")
+        .contains_key(&task_id)
+        || journal.exists(&task_id)
+    {
+        return Ok(TaskAccepted {
+            task_id,
+            operator: instance,
+            resumed: true,
+        });
+    }
+    journal
+        .append(
+            &task_id,
+            &Entry::Started {
+                request: request.clone(),
+            },
+        )
+        .await
+        .map_err(|e| {
+            error!("cannot journal a new task: {e}");
+            ServiceError::new(
+                ErrorCode::Internal,
+                format!("the operator cannot write its journal: {e}"),
+            )
+        })?;
+    start(&shared, &running, TaskState::new(request));
+    Ok(TaskAccepted {
+        task_id,
+        operator: instance,
+        resumed: false,
+    })
 }

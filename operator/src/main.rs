@@ -7,6 +7,8 @@ use mobileuse_protocol::Role;
 struct Args {
     #[command(flatten)]
     common: mobileuse_runtime::CommonArgs,
+    #[command(flatten)]
+    operator: mobileuse_operator::OperatorArgs,
 }
 
 #[tokio::main(flavor = "multi_thread")]
@@ -15,8 +17,8 @@ async fn main() -> anyhow::Result<()> {
     mobileuse_runtime::start(
         Role::Operator,
         &args.common,
-        |_| Ok(()),
-        mobileuse_runtime::print_common,
+        |common| args.operator.resolve(common),
+        mobileuse_operator::print_config,
         mobileuse_operator::run,
     )
     .await

@@ -69,6 +69,25 @@ impl Keys {
         format!("{}/task/{}/step/{step}", self.root, task.key_chunk())
     }
 
+    /// `{root}/task/{task_id}/step/*` — every step record of one task.
+    pub fn task_steps(&self, task: &TaskId) -> String {
+        format!("{}/task/{}/step/*", self.root, task.key_chunk())
+    }
+
+    /// `{root}/task/{task_id}/step/*/reflection/*` — every reflection record of one task.
+    pub fn task_reflections(&self, task: &TaskId) -> String {
+        format!(
+            "{}/task/{}/step/*/reflection/*",
+            self.root,
+            task.key_chunk()
+        )
+    }
+
+    /// `{root}/task/{task_id}/step/*/progress` — every progress record of one task.
+    pub fn task_progress(&self, task: &TaskId) -> String {
+        format!("{}/task/{}/step/*/progress", self.root, task.key_chunk())
+    }
+
     /// `{root}/task/{task_id}/**` — everything about one task.
     pub fn task_all(&self, task: &TaskId) -> String {
         format!("{}/task/{}/**", self.root, task.key_chunk())

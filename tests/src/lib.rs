@@ -220,3 +220,120 @@ pub fn is_running(pid: u32) -> bool {
         })
         .unwrap_or(false)
 }
+
+/// A private adb server on a fresh port, killed when dropped, so tests never share one.
+pub struct AdbServer {
+    pub port: u16,
+}
+
+impl AdbServer {
+    pub async fn start() -> AdbServer {
+        let port = free_port();
+        let status = within(
+            30,
+            "adb start-server",
+            Command::new("adb")
+                .args(["-P", &port.to_string(), "start-server"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .status(),
+        )
+        .await
+        .expect("`adb` is not installed: run `deploy/setup-dev.sh` (it installs Debian's adb)");
+        assert!(status.success(), "adb start-server failed");
+        AdbServer { port }
+    }
+
+    pub fn address(&self) -> String {
+        format!("127.0.0.1:{}", self.port)
+    }
+
+    /// `adb -s SERIAL shell COMMAND` through this server, returning stdout.
+    pub async fn shell(&self, serial: &str, command: &str) -> String {
+        let out = within(
+            30,
+            "adb shell",
+            Command::new("adb")
+                .args(["-P", &self.port.to_string(), "-s", serial, "shell", command])
+                .output(),
+        )
+        .await
+        .expect("adb runs");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+}
+
+impl Drop for AdbServer {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("adb")
+            .args(["-P", &self.port.to_string(), "kill-server"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status();
+    }
+}
+
+/// A simulated phone process behind a private adb server, and a device bridge serving it.
+pub struct PhoneRig {
+    pub adb: AdbServer,
+    pub serial: String,
+    pub phone: Proc,
+    pub bridge: Proc,
+}
+
+impl PhoneRig {
+    /// Starts simphone, the adb server and a bridge connected to `router`, and waits until
+    /// the bridge publishes the phone.
+    pub async fn start(router: &Router) -> PhoneRig {
+        let adb = AdbServer::start().await;
+        let serial = format!("127.0.0.1:{}", free_port());
+        let mut phone = Proc::spawn("simphone", &["--listen", &serial]);
+        phone.wait_for_line("listening", 20).await;
+        let bridge = Proc::spawn(
+            "mobileuse-device-bridge",
+            &[
+                "--connect",
+                &router.endpoint,
+                "--adb-server",
+                &adb.address(),
+                "--adb-connect",
+                &serial,
+            ],
+        );
+        let device = mobileuse_protocol::DeviceSerial::new(serial.clone()).unwrap();
+        let key = router.bus.keys().device_info(&device);
+        within(60, "the bridge serving the simulated phone", async {
+            loop {
+                let info = router
+                    .bus
+                    .query::<mobileuse_protocol::Heartbeat, mobileuse_protocol::DeviceInfo>(
+                        &key,
+                        mobileuse_protocol::Heartbeat {
+                            seq: 0,
+                            note: "test".into(),
+                        },
+                        Duration::from_secs(2),
+                    )
+                    .await;
+                if info.is_ok() {
+                    break;
+                }
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+        })
+        .await;
+        PhoneRig {
+            adb,
+            serial,
+            phone,
+            bridge,
+        }
+    }
+
+    /// The phone's app state (`simctl state`).
+    pub async fn state(&self) -> serde_json::Value {
+        let text = self.adb.shell(&self.serial, "simctl state").await;
+        serde_json::from_str(&text)
+            .unwrap_or_else(|e| panic!("simctl state is not JSON ({e}): {text}"))
+    }
+}

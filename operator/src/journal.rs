@@ -1,0 +1,207 @@
+//! The task journal: one JSON-lines file per task in the journal directory, appended and
+//! synced before the operator acts on what it records. A restarted operator replays it to
+//! resume the task where it stopped.
+//!
+//! The order of entries is what makes resumption exact: a step's `planned` entry (with its
+//! action id) is on disk before the action is sent to the bridge, and its `done` entry after
+//! the outcome is known. A task whose last entry is `planned` resumes by sending the same
+//! action id again, which the bridge answers with the first outcome instead of acting twice.
+
+use std::path::{Path, PathBuf};
+
+use mobileuse_protocol::{
+    Action, ActionId, FrameMeta, ModelUsage, StepRecord, TaskCounters, TaskId, TaskRequest,
+    TaskResult,
+};
+use serde::{Deserialize, Serialize};
+use tokio::io::AsyncWriteExt;
+
+/// One line of a task's journal. Entries are written and read once each, so their size
+/// difference does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "entry", rename_all = "snake_case")]
+pub enum Entry {
+    Started {
+        request: TaskRequest,
+    },
+    /// The model chose an action; about to execute it.
+    Planned {
+        step: u32,
+        thought: String,
+        description: String,
+        action: Action,
+        action_id: ActionId,
+        confidence: Option<f64>,
+        usage: ModelUsage,
+        frame_before: FrameMeta,
+    },
+    /// The step is complete, with what the next step needs.
+    Done {
+        record: StepRecord,
+        frame_after: FrameMeta,
+        feedback: Option<String>,
+        progress: Option<String>,
+        counters: TaskCounters,
+    },
+    Finished {
+        result: TaskResult,
+    },
+}
+
+/// Where journals live and how they are written.
+#[derive(Debug, Clone)]
+pub struct Journal {
+    dir: PathBuf,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum JournalError {
+    #[error("journal {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("journal {path} line {line} is unreadable ({detail}); move the file aside to drop that task")]
+    Corrupt {
+        path: PathBuf,
+        line: usize,
+        detail: String,
+    },
+}
+
+impl Journal {
+    /// Uses (and creates) `dir`.
+    pub fn open(dir: &Path) -> Result<Journal, JournalError> {
+        std::fs::create_dir_all(dir).map_err(|source| JournalError::Io {
+            path: dir.to_owned(),
+            source,
+        })?;
+        Ok(Journal {
+            dir: dir.to_owned(),
+        })
+    }
+
+    pub fn path(&self, task: &TaskId) -> PathBuf {
+        self.dir.join(format!("{task}.jsonl"))
+    }
+
+    /// Appends one entry and syncs it to disk.
+    pub async fn append(&self, task: &TaskId, entry: &Entry) -> Result<(), JournalError> {
+        let path = self.path(task);
+        let io = |source| JournalError::Io {
+            path: path.clone(),
+            source,
+        };
+        let mut line = serde_json::to_vec(entry).expect("journal entries serialize");
+        line.push(b'\n');
+        let mut file = tokio::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .await
+            .map_err(io)?;
+        file.write_all(&line).await.map_err(io)?;
+        file.sync_data().await.map_err(io)?;
+        Ok(())
+    }
+
+    /// The entries of one task, in order. A torn last line (the process died mid-write) is
+    /// dropped; damage anywhere else is an error.
+    pub fn read(&self, task: &TaskId) -> Result<Vec<Entry>, JournalError> {
+        read_file(&self.path(task))
+    }
+
+    pub fn exists(&self, task: &TaskId) -> bool {
+        self.path(task).exists()
+    }
+
+    /// Every journal in the directory whose task has not finished.
+    pub fn unfinished(&self) -> Result<Vec<(PathBuf, Vec<Entry>)>, JournalError> {
+        let entries = std::fs::read_dir(&self.dir).map_err(|source| JournalError::Io {
+            path: self.dir.clone(),
+            source,
+        })?;
+        let mut out = Vec::new();
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.extension().is_some_and(|e| e == "jsonl") {
+                let entries = read_file(&path)?;
+                if !entries.iter().any(|e| matches!(e, Entry::Finished { .. })) {
+                    out.push((path, entries));
+                }
+            }
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        Ok(out)
+    }
+}
+
+fn read_file(path: &Path) -> Result<Vec<Entry>, JournalError> {
+    let text = std::fs::read_to_string(path).map_err(|source| JournalError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    let torn_tail = !text.ends_with('\n');
+    let mut entries = Vec::with_capacity(lines.len());
+    for (i, line) in lines.iter().enumerate() {
+        match serde_json::from_str::<Entry>(line) {
+            Ok(entry) => entries.push(entry),
+            Err(_) if torn_tail && i + 1 == lines.len() => {
+                tracing::warn!(path = %path.display(), "dropping a torn last journal line");
+            }
+            Err(e) => {
+                return Err(JournalError::Corrupt {
+                    path: path.to_owned(),
+                    line: i + 1,
+                    detail: e.to_string(),
+                })
+            }
+        }
+    }
+    Ok(entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mobileuse_protocol::{DeviceSerial, TaskOptions};
+
+    fn request() -> TaskRequest {
+        TaskRequest {
+            task_id: TaskId::new("t1").unwrap(),
+            instruction: "do it".into(),
+            device: DeviceSerial::new("emulator-5554").unwrap(),
+            options: TaskOptions::default(),
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn append_read_and_torn_tail() {
+        let dir = std::env::temp_dir().join(format!("mu-journal-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let journal = Journal::open(&dir).unwrap();
+        let task = TaskId::new("t1").unwrap();
+        journal
+            .append(&task, &Entry::Started { request: request() })
+            .await
+            .unwrap();
+        assert_eq!(journal.unfinished().unwrap().len(), 1);
+        // A crash in the middle of writing the next line.
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(journal.path(&task))
+            .and_then(|mut f| std::io::Write::write_all(&mut f, b"{\"entry\":\"plan"))
+            .unwrap();
+        let entries = journal.read(&task).unwrap();
+        assert_eq!(entries, vec![Entry::Started { request: request() }]);
+
+        // Damage in the middle is reported, not skipped.
+        std::fs::write(journal.path(&task), "garbage\n{}\n").unwrap();
+        let err = journal.read(&task).unwrap_err();
+        assert!(err.to_string().contains("line 1"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

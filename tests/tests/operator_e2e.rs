@@ -1,0 +1,306 @@
+//! The Operator end to end, every part a real process but the model: a Zenoh router, the
+//! device bridge, the operator, `mobileuse run`, the simulated phone behind the real adb
+//! server, and the scripted model server speaking the OpenAI wire format.
+
+use std::time::Duration;
+
+use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_model::{CoordinateContract, ModelFamily};
+use mobileuse_protocol::{Point, Role, Size, TaskEvent, TaskEventKind};
+use mobileuse_test_support::{Script, ScriptEntry, ScriptedModel};
+use serde_json::json;
+
+const INSTRUCTION: &str = "Create a note titled Groceries with milk and eggs";
+
+/// A reply in the Qwen2.5-VL format, with `coordinate`/`coordinate2` given in device pixels
+/// and written in the model's smart-resized space, as the real model would.
+fn reply(thought: &str, description: &str, mut arguments: serde_json::Value) -> ScriptEntry {
+    let contract = CoordinateContract::new(
+        ModelFamily::Qwen25Vl,
+        Size {
+            width: 1080,
+            height: 2400,
+        },
+    )
+    .unwrap();
+    for field in ["coordinate", "coordinate2"] {
+        if let Some(p) = arguments.get(field).cloned() {
+            let device = Point {
+                x: p[0].as_i64().unwrap() as i32,
+                y: p[1].as_i64().unwrap() as i32,
+            };
+            let model = contract.to_model(device);
+            arguments[field] = json!([model.x.round() as i64, model.y.round() as i64]);
+        }
+    }
+    let call = json!({"name": "mobile_use", "arguments": arguments});
+    ScriptEntry::reply(format!(
+        "Thought: {thought}\nAction: {description}\n<tool_call>\n{call}\n</tool_call>"
+    ))
+}
+
+/// The steps that create the note on the simulated phone: open Notes, new note, replace the
+/// pre-filled title, type the body, save, done.
+fn note_steps() -> Vec<ScriptEntry> {
+    vec![
+        reply(
+            "I need the Notes app.",
+            "Open the Notes app",
+            json!({"action": "open", "text": "Notes"}),
+        ),
+        reply(
+            "The + button makes a new note.",
+            "Tap the + button",
+            json!({"action": "click", "coordinate": [948, 2136]}),
+        ),
+        reply(
+            "Focus the title field.",
+            "Tap the title field",
+            json!({"action": "click", "coordinate": [540, 375]}),
+        ),
+        reply(
+            "The title holds 'Untitled'; clear it.",
+            "Clear the title",
+            json!({"action": "clear_text"}),
+        ),
+        reply(
+            "Type the title.",
+            "Type Groceries",
+            json!({"action": "type", "text": "Groceries"}),
+        ),
+        reply(
+            "Now the body.",
+            "Tap the note body",
+            json!({"action": "click", "coordinate": [540, 700]}),
+        ),
+        reply(
+            "Type the body.",
+            "Type the items",
+            json!({"action": "type", "text": "milk and eggs"}),
+        ),
+        reply(
+            "Save it.",
+            "Tap Save",
+            json!({"action": "click", "coordinate": [920, 160]}),
+        ),
+        reply(
+            "The note is saved.",
+            "Finish",
+            json!({"action": "terminate", "status": "success"}),
+        ),
+    ]
+}
+
+fn operator(router: &Router, model: &ScriptedModel, journal: &std::path::Path) -> Proc {
+    Proc::spawn(
+        "mobileuse-operator",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--instance",
+            "operator-e2e",
+            "--model-url",
+            &model.base_url(),
+            "--model",
+            "qwen2.5-vl-scripted",
+            "--journal-dir",
+            journal.to_str().unwrap(),
+        ],
+    )
+}
+
+fn run_task(router: &Router, serial: &str) -> Proc {
+    Proc::spawn(
+        "mobileuse",
+        &[
+            "--connect",
+            &router.endpoint,
+            "run",
+            "--device",
+            serial,
+            "--max-steps",
+            "20",
+            INSTRUCTION,
+        ],
+    )
+}
+
+fn journal_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("mobileuse-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn groceries_notes(state: &serde_json::Value) -> Vec<serde_json::Value> {
+    state["notes"]
+        .as_array()
+        .expect("notes in the phone state")
+        .iter()
+        .filter(|n| n["title"].as_str().is_some_and(|t| t.contains("Groceries")))
+        .cloned()
+        .collect()
+}
+
+async fn wait_for_operator(router: &Router) {
+    let caller = router.client(Role::Cli, "probe").await;
+    let pool = mobileuse_protocol::WorkerPool::new(&caller, Role::Operator)
+        .await
+        .unwrap();
+    assert!(
+        pool.wait_for(1, Duration::from_secs(30)).await,
+        "operator alive"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn creates_the_note_and_the_phone_holds_it() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    let model = ScriptedModel::start(Script::for_role("operator", note_steps()))
+        .await
+        .unwrap();
+    let journal = journal_dir("note");
+    let _operator = operator(&router, &model, &journal);
+    wait_for_operator(&router).await;
+
+    let mut run = run_task(&router, &rig.serial);
+    let status = within(180, "the task", run.child.wait()).await.unwrap();
+    assert!(status.success(), "mobileuse run exits 0 on success");
+
+    let notes = groceries_notes(&rig.state().await);
+    assert_eq!(notes.len(), 1, "exactly one Groceries note: {notes:?}");
+    assert_eq!(
+        notes[0]["title"], "Groceries",
+        "the pre-filled 'Untitled' was replaced"
+    );
+    assert_eq!(notes[0]["body"], "milk and eggs");
+
+    // What the model was sent: a screenshot every step, the resized resolution, the history.
+    let requests = model.requests_for("operator");
+    assert_eq!(requests.len(), 9, "one call per step");
+    for r in &requests {
+        assert_eq!(r.image_urls().len(), 1, "one screenshot per call");
+        assert!(r.image_urls()[0].starts_with("data:image/png;base64,"));
+        assert!(r.all_text().contains(INSTRUCTION));
+        assert!(
+            r.all_text().contains("1092x2408"),
+            "the prompt states the smart-resized resolution"
+        );
+    }
+    assert!(
+        requests[8].all_text().contains("Type the items"),
+        "history reaches the prompt"
+    );
+    let _ = std::fs::remove_dir_all(&journal);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn garbage_from_the_model_is_asked_again_and_never_executed() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    let mut entries = vec![
+        ScriptEntry::reply("I will open the notes app now, I think."),
+        ScriptEntry::garbage("<html>502 Bad Gateway</html>"),
+    ];
+    entries.extend(note_steps());
+    let model = ScriptedModel::start(Script::for_role("operator", entries))
+        .await
+        .unwrap();
+    let journal = journal_dir("garbage");
+    let _operator = operator(&router, &model, &journal);
+    wait_for_operator(&router).await;
+
+    let mut run = run_task(&router, &rig.serial);
+    let status = within(180, "the task", run.child.wait()).await.unwrap();
+    assert!(status.success(), "the task still succeeds");
+    let notes = groceries_notes(&rig.state().await);
+    assert_eq!(notes.len(), 1);
+    assert_eq!(notes[0]["body"], "milk and eggs");
+
+    let requests = model.requests_for("operator");
+    assert_eq!(
+        requests.len(),
+        11,
+        "9 steps + a re-ask after the reply without a tool call + a retry of the garbage"
+    );
+    let reask = requests[1].all_text();
+    assert!(
+        reask.contains("tool_call"),
+        "the re-ask tells the model what was wrong: {reask}"
+    );
+    let _ = std::fs::remove_dir_all(&journal);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn an_operator_killed_mid_action_resumes_without_acting_twice() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    // The first operator dies in step 4 (typing the title) after journaling its plan; the
+    // second resumes that plan, so the script has each step's reply once.
+    let model = ScriptedModel::start(Script::for_role("operator", note_steps()))
+        .await
+        .unwrap();
+    let journal = journal_dir("resume");
+    let mut first = operator(&router, &model, &journal);
+    wait_for_operator(&router).await;
+
+    let watcher = router.client(Role::Cli, "watcher").await;
+    let events = watcher
+        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
+        .await
+        .unwrap();
+    let mut run = run_task(&router, &rig.serial);
+
+    // When step 4 starts, slow the phone down so the action is still running when the
+    // operator is killed.
+    within(120, "step 4 starts", async {
+        loop {
+            let (_, event) = events.recv().await.expect("events");
+            if matches!(
+                event.unwrap().body.event,
+                TaskEventKind::StepStarted { step: 4 }
+            ) {
+                break;
+            }
+        }
+    })
+    .await;
+    rig.adb.shell(&rig.serial, "simctl fault delay 1500").await;
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    assert!(
+        mobileuse_runtime::process::kill(first.pid()),
+        "SIGKILL the operator"
+    );
+    let _ = within(10, "the operator dies", first.child.wait()).await;
+    rig.adb.shell(&rig.serial, "simctl fault clear").await;
+
+    let journal_text = std::fs::read_to_string(
+        std::fs::read_dir(&journal)
+            .unwrap()
+            .flatten()
+            .next()
+            .unwrap()
+            .path(),
+    )
+    .unwrap();
+    let last = journal_text.lines().last().unwrap();
+    assert!(
+        last.contains("\"planned\""),
+        "killed between planning and finishing step 4: {last}"
+    );
+
+    let _second = operator(&router, &model, &journal);
+    run.wait_for_line("resuming from step 4", 60).await;
+    let status = within(180, "the resumed task", run.child.wait())
+        .await
+        .unwrap();
+    assert!(status.success(), "the task finishes after the restart");
+    let notes = groceries_notes(&rig.state().await);
+    assert_eq!(notes.len(), 1, "one note: {notes:?}");
+    assert_eq!(
+        notes[0]["title"], "Groceries",
+        "the title was typed exactly once"
+    );
+    assert_eq!(notes[0]["body"], "milk and eggs");
+    let _ = std::fs::remove_dir_all(&journal);
+}
