@@ -7,7 +7,7 @@ use mobileuse_protocol::{
     ActionRequest, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode, Frame, FrameId,
     FrameRequest, Heartbeat, Service, ServiceError,
 };
-use tracing::{debug, warn, Instrument};
+use tracing::{debug, Instrument};
 
 use crate::device::{BridgeError, Device};
 
@@ -17,14 +17,8 @@ pub struct Presence {
     _act: Service,
     _capture: Service,
     _info: Service,
-    frames: tokio::task::JoinHandle<()>,
+    _frames: Service,
     _token: zenoh::liveliness::LivelinessToken,
-}
-
-impl Drop for Presence {
-    fn drop(&mut self) {
-        self.frames.abort();
-    }
 }
 
 fn service_error(e: &BridgeError) -> ServiceError {
@@ -93,86 +87,39 @@ pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusErro
         _act: act,
         _capture: capture,
         _info: info,
-        frames,
+        _frames: frames,
         _token: token,
     })
 }
 
-/// `device/{serial}/frame/*`: the reply depends on the frame id in the key, which
-/// [`Bus::serve`] does not hand to its handler, so this one reads the query itself (through
-/// the protocol's codec).
-async fn serve_frames(
-    bus: &Bus,
-    device: Arc<Device>,
-) -> Result<tokio::task::JoinHandle<()>, BusError> {
-    let key = bus.keys().frames(&device.serial);
-    let queryable = bus
-        .session()
-        .declare_queryable(key)
-        .await
-        .map_err(|e| BusError::Zenoh(e.to_string()))?;
-    let bus = bus.clone();
+/// `device/{serial}/frame/*`: the frame id comes from the key each query was sent to.
+async fn serve_frames(bus: &Bus, device: Arc<Device>) -> Result<Service, BusError> {
+    let keys = bus.keys().clone();
     let span = tracing::Span::current();
-    Ok(tokio::spawn(
-        async move {
-            while let Ok(query) = queryable.recv_async().await {
-                let device = device.clone();
-                let bus = bus.clone();
-                tokio::spawn(
-                    async move {
-                        let key = query.key_expr().as_str().to_owned();
-                        let result = answer_frame(
-                            &device,
-                            &key,
-                            query.payload().map(|p| p.to_bytes().into_owned()),
-                        )
-                        .await;
-                        let sent = match result {
-                            Ok(frame) => match mobileuse_protocol::encode(&bus.envelope(frame)) {
-                                Ok(bytes) => query
-                                    .reply(query.key_expr().clone(), bytes)
-                                    .await
-                                    .map_err(|e| e.to_string()),
-                                Err(e) => Err(e.to_string()),
-                            },
-                            Err(error) => match mobileuse_protocol::encode(&bus.envelope(error)) {
-                                Ok(bytes) => {
-                                    query.reply_err(bytes).await.map_err(|e| e.to_string())
-                                }
-                                Err(e) => Err(e.to_string()),
-                            },
-                        };
-                        if let Err(e) = sent {
-                            warn!(%key, "could not send the frame reply: {e}");
-                        }
-                    }
-                    .in_current_span(),
-                );
-            }
-        }
-        .instrument(span),
-    ))
+    bus.serve_keyed(
+        &keys.frames(&device.serial),
+        move |key, request: Envelope<FrameRequest>| {
+            let device = device.clone();
+            let frame_id = keys.parse_frame(&key).map(|(_, frame_id)| frame_id);
+            async move { answer_frame(&device, &key, frame_id, request.body).await }
+                .instrument(span.clone())
+        },
+    )
+    .await
 }
 
 async fn answer_frame(
     device: &Device,
     key: &str,
-    payload: Option<Vec<u8>>,
+    frame_id: Option<FrameId>,
+    request: FrameRequest,
 ) -> Result<Frame, ServiceError> {
-    let request = match payload
-        .as_deref()
-        .map(mobileuse_protocol::decode::<FrameRequest>)
-    {
-        Some(Ok(env)) => env.body,
-        Some(Err(e)) => return Err(ServiceError::new(ErrorCode::BadRequest, e.to_string())),
-        None => FrameRequest {
-            format: mobileuse_protocol::ImageFormat::Png,
-            max_side: None,
-        },
-    };
-    let chunk = key.rsplit('/').next().unwrap_or_default();
-    let frame_id = FrameId::new(chunk)
-        .map_err(|e| ServiceError::new(ErrorCode::BadRequest, format!("{key}: {e}")))?;
+    let frame_id = frame_id.ok_or_else(|| {
+        ServiceError::new(
+            ErrorCode::BadRequest,
+            format!("{key} does not name a frame id"),
+        )
+    })?;
     let cached = device.frames.get(&frame_id).ok_or_else(|| {
         ServiceError::new(
             ErrorCode::Unavailable,

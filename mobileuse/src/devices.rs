@@ -16,26 +16,14 @@ pub struct DevicesArgs {
 
 /// Asks every bridge for the info of every device it serves.
 pub async fn list(bus: &Bus, timeout: Duration) -> anyhow::Result<Vec<DeviceInfo>> {
-    let request = mobileuse_protocol::encode(&bus.envelope(Heartbeat {
+    let request = Heartbeat {
         seq: 0,
         note: "mobileuse devices".into(),
-    }))?;
+    };
     let replies = bus
-        .session()
-        .get(bus.keys().all_device_info())
-        .payload(request)
-        .timeout(timeout)
-        .await
-        .map_err(|e| anyhow::anyhow!("cannot query device info: {e}"))?;
-    let mut devices = Vec::new();
-    while let Ok(reply) = replies.recv_async().await {
-        if let Ok(sample) = reply.result() {
-            match mobileuse_protocol::decode::<DeviceInfo>(&sample.payload().to_bytes()) {
-                Ok(env) => devices.push(env.body),
-                Err(e) => tracing::warn!(key = %sample.key_expr(), "unreadable device info: {e}"),
-            }
-        }
-    }
+        .query_all::<Heartbeat, DeviceInfo>(&bus.keys().all_device_info(), request, timeout)
+        .await?;
+    let mut devices: Vec<DeviceInfo> = replies.into_iter().map(|env| env.body).collect();
     devices.sort_by(|a, b| a.serial.cmp(&b.serial));
     devices.dedup_by(|a, b| a.serial == b.serial);
     Ok(devices)

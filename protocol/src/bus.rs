@@ -397,6 +397,23 @@ impl Bus {
         F: Fn(Envelope<Req>) -> Fut + Send + Sync + 'static,
         Fut: Future<Output = Result<Rep, ServiceError>> + Send + 'static,
     {
+        self.serve_keyed(key, move |_key, request| handler(request))
+            .await
+    }
+
+    /// Like [`Bus::serve`], for a `key` with wildcards: the handler also gets the concrete key
+    /// the query was sent to (e.g. which frame id of `device/{serial}/frame/*`).
+    pub async fn serve_keyed<Req, Rep, F, Fut>(
+        &self,
+        key: &str,
+        handler: F,
+    ) -> Result<Service, BusError>
+    where
+        Req: Message + Send + 'static,
+        Rep: Message + Send + 'static,
+        F: Fn(String, Envelope<Req>) -> Fut + Send + Sync + 'static,
+        Fut: Future<Output = Result<Rep, ServiceError>> + Send + 'static,
+    {
         let queryable = self
             .session
             .declare_queryable(key.to_owned())
@@ -409,9 +426,10 @@ impl Bus {
                 let handler = handler.clone();
                 let sender = sender.clone();
                 tokio::spawn(async move {
+                    let key = query.key_expr().as_str().to_owned();
                     let payload = query.payload().map(|p| p.to_bytes().into_owned());
                     let result = match payload.as_deref().map(codec::decode::<Req>) {
-                        Some(Ok(request)) => handler(request).await,
+                        Some(Ok(request)) => handler(key, request).await,
                         Some(Err(e)) => {
                             Err(ServiceError::new(ErrorCode::BadRequest, e.to_string()))
                         }
@@ -440,6 +458,41 @@ impl Bus {
             }
         });
         Ok(Service { task })
+    }
+
+    /// Sends `request` to every queryable matching `key` and collects their replies until
+    /// `timeout` (e.g. every bridge's `device/*/info`). Replies that do not decode are
+    /// logged and left out.
+    pub async fn query_all<Req: Message, Rep: Message>(
+        &self,
+        key: &str,
+        request: Req,
+        timeout: Duration,
+    ) -> Result<Vec<Envelope<Rep>>, BusError> {
+        let bytes = codec::encode(&self.envelope(request))?;
+        let replies = self
+            .session
+            .get(key.to_owned())
+            .payload(bytes)
+            .target(QueryTarget::All)
+            .consolidation(ConsolidationMode::None)
+            .congestion_control(CongestionControl::Block)
+            .timeout(timeout)
+            .await
+            .map_err(zerr)?;
+        let mut out = Vec::new();
+        let collect = async {
+            while let Ok(reply) = replies.recv_async().await {
+                if let Ok(sample) = reply.result() {
+                    match codec::decode::<Rep>(&sample.payload().to_bytes()) {
+                        Ok(env) => out.push(env),
+                        Err(e) => warn!(key = %sample.key_expr(), "unreadable reply: {e}"),
+                    }
+                }
+            }
+        };
+        let _ = tokio::time::timeout(timeout + Duration::from_millis(500), collect).await;
+        Ok(out)
     }
 }
 

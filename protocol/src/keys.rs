@@ -204,6 +204,16 @@ impl Keys {
         Some((role.parse().ok()?, InstanceId::new(instance).ok()?))
     }
 
+    /// Parses `{root}/device/{serial}/frame/{frame_id}` back into its parts.
+    pub fn parse_frame(&self, key: &str) -> Option<(DeviceSerial, FrameId)> {
+        let rest = key.strip_prefix(&self.root)?.strip_prefix("/device/")?;
+        let (serial, frame) = rest.split_once("/frame/")?;
+        Some((
+            DeviceSerial::from_key_chunk(serial).ok()?,
+            FrameId::new(frame).ok()?,
+        ))
+    }
+
     /// Parses `{root}/alive/device/{serial}` back into the serial.
     pub fn parse_device_alive(&self, key: &str) -> Option<DeviceSerial> {
         let chunk = key
@@ -255,7 +265,13 @@ mod tests {
         assert_eq!(k.parse_alive(&key), Some((Role::Progressor, inst)));
         assert_eq!(k.parse_alive("mobileuse/alive/progressor/p-2"), None);
         let dev = DeviceSerial::new("weird/serial").unwrap();
-        assert_eq!(k.parse_device_alive(&k.device_alive(&dev)), Some(dev));
+        assert_eq!(
+            k.parse_device_alive(&k.device_alive(&dev)),
+            Some(dev.clone())
+        );
+        let frame = FrameId::new("f1a-3").unwrap();
+        assert_eq!(k.parse_frame(&k.frame(&dev, &frame)), Some((dev, frame)));
+        assert_eq!(k.parse_frame("lab/phones/device/x/info"), None);
     }
 
     #[test]
