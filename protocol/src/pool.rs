@@ -49,7 +49,7 @@ pub enum PoolError {
     Query {
         role: Role,
         instance: InstanceId,
-        #[source]
+        // Not `#[source]`: the message already says it, and error chains would repeat it.
         source: QueryError,
     },
     #[error(transparent)]
