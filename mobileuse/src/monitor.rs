@@ -106,3 +106,45 @@ pub fn human_line(event: &BusEvent) -> String {
         BusEvent::Gone { key } => format!("{key}  GONE"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mobileuse_protocol::{decode_dynamic, samples};
+
+    fn event(kind: &str) -> BusEvent {
+        let sample = samples::all().into_iter().find(|s| s.kind == kind).unwrap();
+        BusEvent::Message {
+            key: sample.key.clone(),
+            message: decode_dynamic(&sample.bytes),
+        }
+    }
+
+    #[test]
+    fn json_lines_carry_key_kind_and_named_fields() {
+        let line: serde_json::Value =
+            serde_json::from_str(&json_line(&event("task.step"))).unwrap();
+        assert_eq!(line["key"], "mobileuse/task/task-golden/step/3");
+        assert_eq!(line["kind"], "task.step");
+        assert_eq!(line["sender"]["role"], "operator");
+        assert_eq!(line["body"]["action"]["action"], "click");
+    }
+
+    #[test]
+    fn human_lines_are_one_line_and_cut_long_bodies() {
+        let line = human_line(&event("device.frame"));
+        assert!(line.starts_with("mobileuse/device/127.0.0.1:6520/frame/frame-8  device.frame from device-bridge/golden-1"));
+        assert!(!line.contains('\n'));
+        let long = human_line(&event("reflect.global.request"));
+        assert!(long.len() < 700, "cut: {}", long.len());
+        let gone = human_line(&BusEvent::Gone {
+            key: "mobileuse/alive/operator/op-1".into(),
+        });
+        assert_eq!(gone, "mobileuse/alive/operator/op-1  GONE");
+        let bad = human_line(&BusEvent::Message {
+            key: "k".into(),
+            message: decode_dynamic(b"\x01"),
+        });
+        assert!(bad.starts_with("k  UNREADABLE: "));
+    }
+}
