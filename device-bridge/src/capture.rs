@@ -437,6 +437,7 @@ mod tests {
             height: 2,
             captured_at_ms: 0,
             capture_method: "screencap-raw".into(),
+            content_hash: None,
         }
     }
 

@@ -370,6 +370,7 @@ impl Device {
             height: pixels.height,
             captured_at_ms: now_ms(),
             capture_method: self.capture_method.as_str().to_owned(),
+            content_hash: Some(content_hash(&pixels)),
         };
         let frame = CachedFrame::new(meta, pixels);
         self.frames.insert(frame.clone());
@@ -717,6 +718,28 @@ impl Device {
     }
 }
 
+/// A hash of the pixels below the status bar (the top 3% of rows, rounded up, as in
+/// `mobileuse-perception`'s no-visible-change test), so that two captures of the same screen
+/// hash equal although the clock ticks. FNV-1a over 8-byte words: stable across runs and
+/// builds, a few milliseconds for a 1080x2400 frame.
+pub fn content_hash(pixels: &Pixels) -> u64 {
+    let status_bar_rows = (u64::from(pixels.height) * 3).div_ceil(100) as usize;
+    let start = (status_bar_rows * pixels.width as usize * 4).min(pixels.rgba.len());
+    let body = &pixels.rgba[start..];
+    let mut hash: u64 =
+        0xcbf2_9ce4_8422_2325 ^ u64::from(pixels.width) ^ (u64::from(pixels.height) << 32);
+    let mut words = body.chunks_exact(8);
+    for word in &mut words {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(word);
+        hash = (hash ^ u64::from_le_bytes(w)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    for &b in words.remainder() {
+        hash = (hash ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    hash
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -756,5 +779,21 @@ mod tests {
         let xml = r#"<hierarchy><node index="0" text="Notes" focused="false" /><node index="1" text="Untitled &amp; co" resource-id="x" focused="true" /></hierarchy>"#;
         assert_eq!(focused_text_len(xml), Some(13));
         assert_eq!(focused_text_len("<hierarchy/>"), None);
+    }
+
+    #[test]
+    fn the_content_hash_ignores_the_status_bar_only() {
+        let (width, height) = (10u32, 100u32);
+        let blank = Pixels {
+            width,
+            height,
+            rgba: vec![0; (width * height * 4) as usize],
+        };
+        let mut clock = blank.clone();
+        clock.rgba[4] = 255; // row 0: the status bar
+        let mut body = blank.clone();
+        body.rgba[(50 * width * 4) as usize] = 255;
+        assert_eq!(content_hash(&blank), content_hash(&clock));
+        assert_ne!(content_hash(&blank), content_hash(&body));
     }
 }

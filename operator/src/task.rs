@@ -66,6 +66,8 @@ pub struct TaskState {
     step: u32,
     records: Vec<StepRecord>,
     summaries: Vec<StepSummary>,
+    /// The content hash of each step's after-frame, for the unchanged-screen trigger.
+    screens: Vec<Option<u64>>,
     notes: Vec<String>,
     answer: Option<String>,
     feedback: Option<String>,
@@ -84,6 +86,7 @@ impl TaskState {
             step: 0,
             records: Vec::new(),
             summaries: Vec::new(),
+            screens: Vec::new(),
             notes: Vec::new(),
             answer: None,
             feedback: None,
@@ -167,6 +170,7 @@ impl TaskState {
             frame_after: Some(frame_after.frame_id.clone()),
         });
         self.records.push(record);
+        self.screens.push(frame_after.content_hash);
         self.frame = Some(frame_after);
         self.feedback = feedback;
         if progress.is_some() {
@@ -593,9 +597,11 @@ async fn execute_step(
                 .error
                 .clone()
                 .unwrap_or_else(|| format!("{:?}", reflection.verdict));
-            feedback = Some(format!(
-                "A check of your last action found a problem: {error}"
-            ));
+            let problem = format!("A check of your last action found a problem: {error}");
+            feedback = Some(match feedback {
+                Some(f) => format!("{f}\n{problem}"),
+                None => problem,
+            });
         }
     }
     let summary = StepSummary {
@@ -611,8 +617,16 @@ async fn execute_step(
     if matches!(next, Next::Continue) {
         let mut summaries = state.summaries.clone();
         summaries.push(summary.clone());
-        if let Some(advice) =
-            trajectory_reflection(shared, state, planned.step, &summaries, &mut reflections).await
+        let mut screens = state.screens.clone();
+        screens.push(frame_after.content_hash);
+        if let Some(advice) = trajectory_reflection(
+            shared,
+            state,
+            planned.step,
+            (&summaries, &screens),
+            &mut reflections,
+        )
+        .await
         {
             feedback = Some(match feedback {
                 Some(f) => format!("{f}\n{advice}"),
@@ -784,7 +798,7 @@ async fn action_reflection(
             frame_id: frame_after.frame_id.clone(),
         },
     };
-    let record = reflect(
+    let Some(record) = reflect(
         shared,
         state,
         &shared.pools.action,
@@ -792,7 +806,11 @@ async fn action_reflection(
         ReflectionLevel::Action,
         request,
     )
-    .await?;
+    .await
+    else {
+        state.counters.action_reflections_skipped += 1;
+        return None;
+    };
     state.counters.action_reflections += 1;
     reflections.push(record.clone());
     match record.outcome {
@@ -805,11 +823,11 @@ async fn trajectory_reflection(
     shared: &Shared,
     state: &mut TaskState,
     step: u32,
-    summaries: &[StepSummary],
+    (summaries, screens): (&[StepSummary], &[Option<u64>]),
     reflections: &mut Vec<ReflectionRecord>,
 ) -> Option<String> {
     let trigger = if state.request.options.trajectory_reflector {
-        triggers::detect(summaries)
+        triggers::detect(summaries, screens)
     } else {
         None
     };

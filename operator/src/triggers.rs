@@ -2,6 +2,9 @@
 //!
 //! - the same action (not `swipe` or `wait`) three times in a row;
 //! - a cycle: A-B-A-B or A-B-C-A-B-C over the last steps;
+//! - the screen unchanged by each of the last three steps that ran on the device (waits and
+//!   the operator's own `take_note`/`answer`/`terminate` are not counted), judged by the
+//!   bridge's content hash of the after-frames (frame ids differ per capture);
 //! - three action-reflection failures in a row;
 //! - periodically: after a cold start of 3 steps, every 5 steps (steps 8, 13, 18, ...).
 //!
@@ -14,6 +17,7 @@ use mobileuse_protocol::{Action, ActionVerdict, Point, StepSummary, TrajectoryTr
 pub const SAME_POINT_PX: i32 = 24;
 const REPEAT: usize = 3;
 const ERRORS: usize = 3;
+const UNCHANGED: usize = 3;
 const COLD_START: usize = 3;
 const PERIOD: usize = 5;
 
@@ -41,8 +45,29 @@ pub fn same(a: &Action, b: &Action) -> bool {
     }
 }
 
-/// The first trigger that fires for the trajectory so far (oldest step first).
-pub fn detect(steps: &[StepSummary]) -> Option<TrajectoryTrigger> {
+/// Whether the last [`UNCHANGED`] counted steps each left the screen as it was: a step's
+/// after-frame hash equals the one before it (the previous step's after-frame).
+fn screen_unchanged(steps: &[StepSummary], screens: &[Option<u64>]) -> bool {
+    let counted = |a: &Action| a.runs_on_device() && !matches!(a, Action::Wait { .. });
+    let mut unchanged = 0;
+    for i in (1..steps.len().min(screens.len())).rev() {
+        if !counted(&steps[i].action) {
+            continue;
+        }
+        match (screens[i - 1], screens[i]) {
+            (Some(before), Some(after)) if before == after => unchanged += 1,
+            _ => return false,
+        }
+        if unchanged == UNCHANGED {
+            return true;
+        }
+    }
+    false
+}
+
+/// The first trigger that fires for the trajectory so far (oldest step first). `screens[i]`
+/// is the content hash of step `i`'s after-frame (`None` when the bridge gave none).
+pub fn detect(steps: &[StepSummary], screens: &[Option<u64>]) -> Option<TrajectoryTrigger> {
     let actions: Vec<&Action> = steps.iter().map(|s| &s.action).collect();
     let n = actions.len();
 
@@ -67,6 +92,12 @@ pub fn detect(steps: &[StepSummary]) -> Option<TrajectoryTrigger> {
                 });
             }
         }
+    }
+
+    if screen_unchanged(steps, screens) {
+        return Some(TrajectoryTrigger::UnchangedScreen {
+            steps: UNCHANGED as u32,
+        });
     }
 
     if n >= ERRORS
@@ -94,6 +125,33 @@ mod tests {
     use super::*;
     use mobileuse_protocol::ActionReflection;
 
+    fn detect_(s: &[StepSummary]) -> Option<TrajectoryTrigger> {
+        detect(s, &[])
+    }
+
+    #[test]
+    fn three_steps_that_leave_the_screen_as_it_was() {
+        let actions = [
+            click(1, 1),
+            click(300, 300),
+            Action::Wait { time_ms: 500 },
+            click(600, 600),
+            click(900, 900),
+        ];
+        let same = Some(7);
+        // Steps 1, 3 and 4 left the screen as it was; the wait is not counted.
+        let screens = [same; 5];
+        assert_eq!(
+            detect(&steps(&actions), &screens),
+            Some(TrajectoryTrigger::UnchangedScreen { steps: 3 })
+        );
+        // Step 3 changed it.
+        let screens = [Some(1), same, same, Some(8), Some(8)];
+        assert_eq!(detect(&steps(&actions), &screens), None);
+        // Unknown hashes never fire.
+        assert_eq!(detect(&steps(&actions), &[None; 5]), None);
+    }
+
     fn click(x: i32, y: i32) -> Action {
         Action::Click {
             coordinate: Point { x, y },
@@ -117,13 +175,13 @@ mod tests {
 
     #[test]
     fn three_near_taps_fire_but_two_do_not() {
-        assert_eq!(detect(&steps(&[click(100, 200), click(110, 205)])), None);
+        assert_eq!(detect_(&steps(&[click(100, 200), click(110, 205)])), None);
         assert_eq!(
-            detect(&steps(&[click(100, 200), click(110, 205), click(95, 190)])),
+            detect_(&steps(&[click(100, 200), click(110, 205), click(95, 190)])),
             Some(TrajectoryTrigger::RepeatedAction { count: 3 })
         );
         assert_eq!(
-            detect(&steps(&[click(100, 200), click(100, 200), click(400, 900)])),
+            detect_(&steps(&[click(100, 200), click(100, 200), click(400, 900)])),
             None
         );
     }
@@ -134,9 +192,12 @@ mod tests {
             coordinate: Point { x: 500, y: 1800 },
             coordinate2: Point { x: 500, y: 600 },
         };
-        assert_eq!(detect(&steps(&[swipe.clone(), swipe.clone(), swipe])), None);
+        assert_eq!(
+            detect_(&steps(&[swipe.clone(), swipe.clone(), swipe])),
+            None
+        );
         let wait = Action::Wait { time_ms: 1000 };
-        assert_eq!(detect(&steps(&[wait.clone(), wait.clone(), wait])), None);
+        assert_eq!(detect_(&steps(&[wait.clone(), wait.clone(), wait])), None);
     }
 
     #[test]
@@ -149,11 +210,11 @@ mod tests {
             },
         );
         assert_eq!(
-            detect(&steps(&[a.clone(), b.clone(), a.clone(), b.clone()])),
+            detect_(&steps(&[a.clone(), b.clone(), a.clone(), b.clone()])),
             Some(TrajectoryTrigger::Cycle { period: 2 })
         );
         assert_eq!(
-            detect(&steps(&[
+            detect_(&steps(&[
                 a.clone(),
                 b.clone(),
                 c.clone(),
@@ -163,7 +224,7 @@ mod tests {
             ])),
             Some(TrajectoryTrigger::Cycle { period: 3 })
         );
-        assert_eq!(detect(&steps(&[a.clone(), b.clone(), c, b])), None);
+        assert_eq!(detect_(&steps(&[a.clone(), b.clone(), c, b])), None);
     }
 
     #[test]
@@ -177,11 +238,11 @@ mod tests {
             });
         }
         assert_eq!(
-            detect(&s),
+            detect_(&s),
             Some(TrajectoryTrigger::ActionErrors { count: 3 })
         );
         s[1].action_reflection.as_mut().unwrap().verdict = ActionVerdict::Success;
-        assert_eq!(detect(&s), None);
+        assert_eq!(detect_(&s), None);
     }
 
     #[test]
@@ -189,7 +250,7 @@ mod tests {
         let fired: Vec<usize> = (1..=14)
             .filter(|n| {
                 let actions: Vec<Action> = (0..*n).map(|i| click(i as i32 * 100, 0)).collect();
-                detect(&steps(&actions)).is_some()
+                detect_(&steps(&actions)).is_some()
             })
             .collect();
         assert_eq!(fired, vec![8, 13]);

@@ -7,6 +7,8 @@ use mobileuse_protocol::Role;
 struct Args {
     #[command(flatten)]
     common: mobileuse_runtime::CommonArgs,
+    #[command(flatten)]
+    progressor: mobileuse_progressor::ProgressorArgs,
 }
 
 #[tokio::main(flavor = "multi_thread")]
@@ -15,8 +17,8 @@ async fn main() -> anyhow::Result<()> {
     mobileuse_runtime::start(
         Role::Progressor,
         &args.common,
-        |_| Ok(()),
-        mobileuse_runtime::print_common,
+        |common| args.progressor.resolve(common),
+        mobileuse_progressor::print_config,
         mobileuse_progressor::run,
     )
     .await

@@ -311,6 +311,7 @@ mod tests {
                     height: 3,
                     captured_at_ms: 5,
                     capture_method: "screencap-raw".into(),
+                    content_hash: None,
                 },
                 bytes: vec![1, 2, 3, 4],
             },

@@ -406,6 +406,11 @@ pub struct FrameMeta {
     pub captured_at_ms: u64,
     /// How it was captured, e.g. `screencap-raw` or `screencap-png`.
     pub capture_method: String,
+    /// A hash of the pixels below the status bar (whose clock changes on its own), filled by
+    /// the bridge: equal hashes mean the same screen, although frame ids differ per capture.
+    /// `None` from bridges that predate it.
+    #[serde(default)]
+    pub content_hash: Option<u64>,
 }
 
 /// Sent to `device/{serial}/frame/{frame_id}`: the encoding the caller wants.

@@ -60,6 +60,7 @@ pub fn all() -> Vec<Sample> {
         height: 2400,
         captured_at_ms: 1_765_000_000_100,
         capture_method: "screencap-raw".into(),
+        content_hash: Some(0x9e37_79b9_7f4a_7c15),
     };
     let reflection = ActionReflection {
         verdict: ActionVerdict::NoChange,

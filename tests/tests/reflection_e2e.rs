@@ -1,0 +1,629 @@
+//! Hierarchical reflection end to end: a Zenoh router, the device bridge, the operator, the
+//! three reflectors and the progressor as real processes, the simulated phone behind the real
+//! adb server, and the scripted model server answering every role from its `Role:` line.
+//! Each test asserts what a user would notice: the phone's state after the task, and what the
+//! operator's model was told.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_model::{CoordinateContract, ModelFamily};
+use mobileuse_protocol::{
+    Point, ReflectionLevel, ReflectionOutcome, ReflectionRecord, Role, Size, WorkerPool,
+};
+use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
+use serde_json::json;
+
+const NOTE_TASK: &str = "Create a note titled Groceries with milk and eggs";
+const BLUETOOTH_TASK: &str = "Turn on Bluetooth";
+
+/// A reply in the Qwen2.5-VL format, coordinates given in device pixels and written in the
+/// model's smart-resized space, as the real model would.
+fn reply(thought: &str, description: &str, mut arguments: serde_json::Value) -> ScriptEntry {
+    let contract = CoordinateContract::new(
+        ModelFamily::Qwen25Vl,
+        Size {
+            width: 1080,
+            height: 2400,
+        },
+    )
+    .unwrap();
+    for field in ["coordinate", "coordinate2"] {
+        if let Some(p) = arguments.get(field).cloned() {
+            let device = Point {
+                x: p[0].as_i64().unwrap() as i32,
+                y: p[1].as_i64().unwrap() as i32,
+            };
+            let model = contract.to_model(device);
+            arguments[field] = json!([model.x.round() as i64, model.y.round() as i64]);
+        }
+    }
+    let call = json!({"name": "mobile_use", "arguments": arguments});
+    ScriptEntry::reply(format!(
+        "Thought: {thought}\nAction: {description}\n<tool_call>\n{call}\n</tool_call>"
+    ))
+}
+
+fn open_notes() -> ScriptEntry {
+    reply(
+        "I need the Notes app.",
+        "Open the Notes app",
+        json!({"action": "open", "text": "Notes"}),
+    )
+}
+fn new_note() -> ScriptEntry {
+    reply(
+        "The + button makes a new note.",
+        "Tap the + button",
+        json!({"action": "click", "coordinate": [948, 2136]}),
+    )
+}
+fn tap_title() -> ScriptEntry {
+    reply(
+        "Focus the title field.",
+        "Tap the title field",
+        json!({"action": "click", "coordinate": [540, 375]}),
+    )
+}
+fn clear_title() -> ScriptEntry {
+    reply(
+        "The title still holds the default text; clear it.",
+        "Clear the title",
+        json!({"action": "clear_text"}),
+    )
+}
+fn type_title() -> ScriptEntry {
+    reply(
+        "Type the title.",
+        "Type Groceries",
+        json!({"action": "type", "text": "Groceries"}),
+    )
+}
+fn tap_body() -> ScriptEntry {
+    reply(
+        "Now the body.",
+        "Tap the note body",
+        json!({"action": "click", "coordinate": [540, 700]}),
+    )
+}
+fn type_body() -> ScriptEntry {
+    reply(
+        "Type the body.",
+        "Type the items",
+        json!({"action": "type", "text": "milk and eggs"}),
+    )
+}
+fn save() -> ScriptEntry {
+    reply(
+        "Save it.",
+        "Tap Save",
+        json!({"action": "click", "coordinate": [920, 160]}),
+    )
+}
+fn done() -> ScriptEntry {
+    reply(
+        "The task is complete.",
+        "Finish",
+        json!({"action": "terminate", "status": "success"}),
+    )
+}
+
+/// The whole note task done right: 8 device steps and a terminate.
+fn note_steps() -> Vec<ScriptEntry> {
+    vec![
+        open_notes(),
+        new_note(),
+        tap_title(),
+        clear_title(),
+        type_title(),
+        tap_body(),
+        type_body(),
+        save(),
+        done(),
+    ]
+}
+
+fn ok(text: &str) -> ScriptEntry {
+    ScriptEntry::reply(text)
+}
+fn action_ok() -> ScriptEntry {
+    ok("Verdict: success\nError: none")
+}
+fn on_track() -> ScriptEntry {
+    ok("Verdict: on_track\nAdvice: none")
+}
+fn really_done() -> ScriptEntry {
+    ok("Verdict: done\nReason: everything asked is on the screen and saved")
+}
+
+/// A script whose reflectors and progressor keep answering with their last entry.
+fn script(
+    operator: Vec<ScriptEntry>,
+    action: Vec<ScriptEntry>,
+    trajectory: Vec<ScriptEntry>,
+    global: Vec<ScriptEntry>,
+) -> Script {
+    let mut script = Script::for_role("operator", operator)
+        .with_role("action_reflector", action)
+        .with_role("trajectory_reflector", trajectory)
+        .with_role("global_reflector", global)
+        .with_role(
+            "progressor",
+            vec![ok("Progress: The agent is working through the task.")],
+        );
+    script.when_exhausted = Exhausted::RepeatLast;
+    script
+}
+
+/// Every process of a run but `mobileuse run` itself.
+struct Stack {
+    router: Router,
+    rig: PhoneRig,
+    model: ScriptedModel,
+    journal: std::path::PathBuf,
+    procs: Vec<Proc>,
+}
+
+fn model_args<'a>(router: &'a Router, model: &'a str, name: &'a str) -> Vec<&'a str> {
+    vec![
+        "--connect",
+        &router.endpoint,
+        "--model-url",
+        model,
+        "--model",
+        name,
+    ]
+}
+
+impl Stack {
+    /// The stack with `action_reflectors` action-reflector instances (named `ar-0`, `ar-1`, ...,
+    /// each calling the model `judge-ar-N`, so the recorded requests say who served).
+    async fn start(name: &str, script: Script, action_reflectors: usize) -> Stack {
+        let router = Router::start().await;
+        let rig = PhoneRig::start(&router).await;
+        let model = ScriptedModel::start(script).await.unwrap();
+        let url = model.base_url();
+        let journal = std::env::temp_dir().join(format!(
+            "mobileuse-reflection-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&journal);
+        let mut procs = Vec::new();
+        let mut args = model_args(&router, &url, "qwen2.5-vl-scripted");
+        args.extend(["--instance", "operator-0", "--journal-dir"]);
+        args.push(journal.to_str().unwrap());
+        procs.push(Proc::spawn("mobileuse-operator", &args));
+        for i in 0..action_reflectors {
+            let (instance, judge) = (format!("ar-{i}"), format!("judge-ar-{i}"));
+            let mut args = model_args(&router, &url, &judge);
+            args.extend(["--role", "action", "--instance", &instance]);
+            procs.push(Proc::spawn("mobileuse-reflector", &args));
+        }
+        for role in ["trajectory", "global"] {
+            let mut args = model_args(&router, &url, "judge");
+            args.extend(["--role", role]);
+            procs.push(Proc::spawn("mobileuse-reflector", &args));
+        }
+        procs.push(Proc::spawn(
+            "mobileuse-progressor",
+            &model_args(&router, &url, "judge"),
+        ));
+
+        let caller = router.client(Role::Cli, "probe").await;
+        for (role, n) in [
+            (Role::Operator, 1),
+            (Role::ActionReflector, action_reflectors),
+            (Role::TrajectoryReflector, 1),
+            (Role::GlobalReflector, 1),
+            (Role::Progressor, 1),
+        ] {
+            let pool = WorkerPool::new(&caller, role).await.unwrap();
+            assert!(
+                pool.wait_for(n, Duration::from_secs(30)).await,
+                "{n} {role} alive"
+            );
+        }
+        Stack {
+            router,
+            rig,
+            model,
+            journal,
+            procs,
+        }
+    }
+
+    /// `mobileuse run` for `instruction` with `extra` flags; returns whether it exited 0.
+    async fn run(&self, instruction: &str, extra: &[&str]) -> bool {
+        let mut args = vec![
+            "--connect",
+            &self.router.endpoint,
+            "run",
+            "--device",
+            &self.rig.serial,
+            "--max-steps",
+            "20",
+        ];
+        args.extend(extra);
+        args.push(instruction);
+        let mut run = Proc::spawn("mobileuse", &args);
+        within(90, "the task", run.child.wait())
+            .await
+            .unwrap()
+            .success()
+    }
+
+    /// Every reflection record published on the bus from now on.
+    async fn record_reflections(&self) -> Arc<Mutex<Vec<ReflectionRecord>>> {
+        let watcher = self.router.client(Role::Cli, "reflection-watcher").await;
+        let subscription = watcher
+            .subscribe::<ReflectionRecord>(&watcher.keys().everything())
+            .await
+            .unwrap();
+        let seen: Arc<Mutex<Vec<ReflectionRecord>>> = Arc::default();
+        let sink = seen.clone();
+        tokio::spawn(async move {
+            let _watcher = watcher;
+            while let Some((_, message)) = subscription.recv().await {
+                if let Ok(envelope) = message {
+                    sink.lock().unwrap().push(envelope.body);
+                }
+            }
+        });
+        seen
+    }
+
+    fn operator_prompts(&self) -> Vec<String> {
+        self.model
+            .requests_for("operator")
+            .iter()
+            .map(|r| r.all_text())
+            .collect()
+    }
+}
+
+impl Drop for Stack {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.journal);
+    }
+}
+
+fn notes_titled(state: &serde_json::Value, title: &str) -> Vec<serde_json::Value> {
+    state["notes"]
+        .as_array()
+        .expect("notes in the phone state")
+        .iter()
+        .filter(|n| n["title"] == title)
+        .cloned()
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
+    // The planted mistake: the title field still holds "Untitled" when the name is typed.
+    const ERROR: &str = "The title now reads UntitledGroceries: the default text Untitled was \
+        not cleared. Clear the title field and type Groceries again.";
+    let operator = vec![
+        open_notes(),
+        new_note(),
+        tap_title(),
+        type_title(), // -> "UntitledGroceries"
+        clear_title(),
+        type_title(),
+        tap_body(),
+        type_body(),
+        save(),
+        done(),
+    ];
+    let action = vec![
+        action_ok(),
+        action_ok(),
+        action_ok(),
+        ok(&format!("Verdict: wrong_page\nError: {ERROR}")),
+        action_ok(),
+    ];
+    let stack = Stack::start(
+        "planted",
+        script(operator, action, vec![on_track()], vec![really_done()]),
+        1,
+    )
+    .await;
+    assert!(
+        stack.run(NOTE_TASK, &[]).await,
+        "mobileuse run exits 0 on success"
+    );
+
+    let state = stack.rig.state().await;
+    let right = notes_titled(&state, "Groceries");
+    assert_eq!(right.len(), 1, "one note titled Groceries: {state}");
+    assert_eq!(right[0]["body"], "milk and eggs");
+    assert!(notes_titled(&state, "UntitledGroceries").is_empty());
+
+    let prompts = stack.operator_prompts();
+    assert_eq!(prompts.len(), 10, "one operator call per step");
+    assert!(
+        prompts[4].contains("A check of your last action found a problem")
+            && prompts[4].contains("UntitledGroceries"),
+        "the reflector's error reaches the next prompt: {}",
+        prompts[4]
+    );
+    assert!(
+        !prompts[3].contains("UntitledGroceries"),
+        "and not before the mistake"
+    );
+    let checks = stack.model.requests_for("action_reflector");
+    assert_eq!(checks.len(), 9, "every device step was reflected on");
+    assert_eq!(
+        checks[3].image_urls().len(),
+        2,
+        "before and after screenshots"
+    );
+    assert!(checks[3].all_text().contains("Type Groceries"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_trajectory_reflector_breaks_a_loop_on_a_banner_that_ignores_taps() {
+    const ADVICE: &str = "The banner at the top ignores taps. Stop tapping it and tap the \
+        Bluetooth switch on the right of the Bluetooth row.";
+    let banner = || {
+        reply(
+            "The banner should lead to Bluetooth.",
+            "Tap the suggestion banner",
+            json!({"action": "click", "coordinate": [540, 350]}),
+        )
+    };
+    let operator = vec![
+        reply(
+            "Bluetooth is in Settings.",
+            "Open Settings",
+            json!({"action": "open", "text": "Settings"}),
+        ),
+        banner(),
+        banner(),
+        banner(),
+        reply(
+            "Use the Bluetooth switch.",
+            "Tap the Bluetooth switch",
+            json!({"action": "click", "coordinate": [940, 750]}),
+        ),
+        done(),
+    ];
+    let action = vec![
+        action_ok(),
+        ok("Verdict: no_change\nError: Nothing changed after the tap."),
+        ok("Verdict: no_change\nError: Nothing changed after the tap."),
+        ok("Verdict: no_change\nError: Nothing changed after the tap."),
+        action_ok(),
+    ];
+    let trajectory = vec![ok(&format!("Verdict: off_track\nAdvice: {ADVICE}"))];
+    let stack = Stack::start(
+        "loop",
+        script(operator, action, trajectory, vec![really_done()]),
+        1,
+    )
+    .await;
+    let reflections = stack.record_reflections().await;
+    assert!(stack.run(BLUETOOTH_TASK, &[]).await, "the task succeeds");
+
+    let state = stack.rig.state().await;
+    assert_eq!(
+        state["settings"]["bluetooth"], true,
+        "Bluetooth is on: {state}"
+    );
+    let reviews = stack.model.requests_for("trajectory_reflector");
+    assert_eq!(reviews.len(), 1, "one review, after the third tap");
+    assert!(reviews[0]
+        .all_text()
+        .contains("the same action was taken 3 times in a row"));
+    let prompts = stack.operator_prompts();
+    assert!(
+        prompts[4].contains(ADVICE),
+        "the advice reaches the next prompt: {}",
+        prompts[4]
+    );
+    assert!(!prompts[3].contains(ADVICE));
+    let published = reflections.lock().unwrap().clone();
+    assert!(
+        published.iter().any(|r| r.step == 3
+            && matches!(&r.outcome, ReflectionOutcome::Trajectory(t) if t.advice == ADVICE)),
+        "monitors see the review: {published:?}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_global_reflector_catches_an_early_terminate() {
+    const LEFT: &str = "The note has its title and body but was never saved: tap Save.";
+    let operator = vec![
+        open_notes(),
+        new_note(),
+        tap_title(),
+        clear_title(),
+        type_title(),
+        tap_body(),
+        type_body(),
+        done(), // too early: not saved
+        save(),
+        done(),
+    ];
+    let global = vec![
+        ok(&format!("Verdict: not_done\nReason: {LEFT}")),
+        really_done(),
+    ];
+    let stack = Stack::start(
+        "early",
+        script(operator, vec![action_ok()], vec![on_track()], global),
+        1,
+    )
+    .await;
+    assert!(stack.run(NOTE_TASK, &[]).await, "the task succeeds");
+
+    let state = stack.rig.state().await;
+    let saved = notes_titled(&state, "Groceries");
+    assert_eq!(
+        saved.len(),
+        1,
+        "the last sub-goal (saving) was done: {state}"
+    );
+    assert_eq!(saved[0]["body"], "milk and eggs");
+    let prompts = stack.operator_prompts();
+    assert_eq!(
+        prompts.len(),
+        10,
+        "the task went on after the first terminate"
+    );
+    assert!(
+        prompts[8].contains(LEFT),
+        "the final check's reason reaches the next prompt: {}",
+        prompts[8]
+    );
+    assert_eq!(
+        stack.model.requests_for("global_reflector").len(),
+        1,
+        "the second terminate ends the task without another check"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn reflection_on_demand_follows_theta() {
+    // Confident actions: the action type's tokens at -0.0001.
+    let confident = |entries: Vec<ScriptEntry>| -> Vec<ScriptEntry> {
+        entries
+            .into_iter()
+            .map(|e| e.with_action_logprob(-0.0001))
+            .collect()
+    };
+    let mut operator = confident(note_steps());
+    operator.extend(confident(note_steps()));
+    let stack = Stack::start(
+        "theta",
+        script(
+            operator,
+            vec![action_ok()],
+            vec![on_track()],
+            vec![really_done()],
+        ),
+        1,
+    )
+    .await;
+    let reflections = stack.record_reflections().await;
+
+    assert!(stack.run(NOTE_TASK, &[]).await, "first run succeeds");
+    assert_eq!(
+        stack.model.requests_for("action_reflector").len(),
+        0,
+        "theta -0.001: confident steps are not reflected on"
+    );
+    let skipped = reflections
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|r| {
+            r.level == ReflectionLevel::Action
+                && matches!(&r.outcome, ReflectionOutcome::Skipped { reason } if reason.contains("confident"))
+        })
+        .count();
+    assert_eq!(skipped, 8, "each device step published why it was skipped");
+
+    assert!(
+        stack.run(NOTE_TASK, &["--theta", "0"]).await,
+        "second run succeeds"
+    );
+    assert_eq!(
+        stack.model.requests_for("action_reflector").len(),
+        8,
+        "theta 0: one action reflection per device step"
+    );
+    assert_eq!(notes_titled(&stack.rig.state().await, "Groceries").len(), 2);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn two_action_reflectors_share_a_run_and_a_sigkill_costs_no_step() {
+    let slow_ok = action_ok().latency(700);
+    let mut stack = Stack::start(
+        "scale",
+        script(
+            note_steps(),
+            vec![slow_ok],
+            vec![on_track()],
+            vec![really_done()],
+        ),
+        2,
+    )
+    .await;
+    let reflections = stack.record_reflections().await;
+    let run = {
+        let mut args = vec![
+            "--connect".to_owned(),
+            stack.router.endpoint.clone(),
+            "run".into(),
+            "--device".into(),
+            stack.rig.serial.clone(),
+        ];
+        args.push(NOTE_TASK.into());
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        Proc::spawn("mobileuse", &args)
+    };
+    let mut run = run;
+
+    // Once both instances have served, SIGKILL ar-0 while it holds a request.
+    let served_by = |model: &ScriptedModel, judge: &str| {
+        model
+            .requests_for("action_reflector")
+            .iter()
+            .filter(|r| r.model() == Some(judge))
+            .count()
+    };
+    within(60, "both instances serving, then ar-0 busy", async {
+        loop {
+            let (a, b) = (
+                served_by(&stack.model, "judge-ar-0"),
+                served_by(&stack.model, "judge-ar-1"),
+            );
+            // ar-0 has just taken its second request and is still thinking (700 ms).
+            if a >= 2 && b >= 1 {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    })
+    .await;
+    let victim = stack
+        .procs
+        .iter_mut()
+        .find(|p| p.name.contains("ar-0"))
+        .unwrap();
+    assert!(
+        mobileuse_runtime::process::kill(victim.pid()),
+        "SIGKILL ar-0"
+    );
+    let _ = within(10, "ar-0 dies", victim.child.wait()).await;
+    let before_kill = served_by(&stack.model, "judge-ar-1");
+
+    let status = within(90, "the task", run.child.wait()).await.unwrap();
+    assert!(status.success(), "the task succeeds after the kill");
+    let notes = notes_titled(&stack.rig.state().await, "Groceries");
+    assert_eq!(notes.len(), 1);
+    assert_eq!(notes[0]["body"], "milk and eggs");
+
+    assert!(
+        served_by(&stack.model, "judge-ar-1") > before_kill,
+        "the surviving instance took over"
+    );
+    let records = reflections.lock().unwrap().clone();
+    for step in 0..8 {
+        let action: Vec<&ReflectionRecord> = records
+            .iter()
+            .filter(|r| r.step == step && r.level == ReflectionLevel::Action)
+            .collect();
+        assert_eq!(
+            action.len(),
+            1,
+            "step {step}: one action record: {action:?}"
+        );
+        assert!(
+            matches!(action[0].outcome, ReflectionOutcome::Action(_)),
+            "step {step} was reflected on, not skipped: {:?}",
+            action[0]
+        );
+    }
+}
