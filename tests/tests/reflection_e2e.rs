@@ -342,6 +342,16 @@ async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
     let prompts = stack.operator_prompts();
     assert_eq!(prompts.len(), 10, "one operator call per step");
     assert!(
+        prompts[1].contains("The agent is working through the task."),
+        "the progressor's record reaches the next prompt"
+    );
+    let progress = stack.model.requests_for("progressor");
+    assert_eq!(progress.len(), 10, "progress after every step");
+    assert!(
+        progress[3].all_text().contains("UntitledGroceries"),
+        "the progressor sees the step's reflection"
+    );
+    assert!(
         prompts[4].contains("A check of your last action found a problem")
             && prompts[4].contains("UntitledGroceries"),
         "the reflector's error reaches the next prompt: {}",
@@ -626,4 +636,94 @@ async fn two_action_reflectors_share_a_run_and_a_sigkill_costs_no_step() {
             action[0]
         );
     }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn without_a_model_the_services_stay_up_and_say_how_to_configure_one() {
+    use mobileuse_protocol::{
+        Action, ActionReflectionRequest, DeviceSerial, ErrorCode, FrameId, FrameRef, PoolError,
+        ProgressRecord, ProgressRequest, QueryError, StepSummary, TaskId,
+    };
+    let router = Router::start().await;
+    let mut reflector = Proc::spawn(
+        "mobileuse-reflector",
+        &["--connect", &router.endpoint, "--role", "action"],
+    );
+    let mut progressor = Proc::spawn("mobileuse-progressor", &["--connect", &router.endpoint]);
+    // The liveliness token comes up just before the queryable: wait until both serve.
+    reflector.wait_for_line("reflector serving", 30).await;
+    progressor.wait_for_line("progressor serving", 30).await;
+    let caller = router.client(Role::Cli, "probe").await;
+    let task_id = TaskId::new("task-unconfigured").unwrap();
+    let frame = FrameRef {
+        device: DeviceSerial::new("127.0.0.1:6520").unwrap(),
+        frame_id: FrameId::new("f-1").unwrap(),
+    };
+    let action = Action::Wait { time_ms: 100 };
+    let unavailable = |e: PoolError, table: &str| match e {
+        PoolError::Query {
+            source: QueryError::Service(e),
+            ..
+        } => {
+            assert_eq!(e.code, ErrorCode::Unavailable);
+            assert!(e.message.contains("MOBILEUSE_MODEL_URL"), "{}", e.message);
+            assert!(
+                e.message.contains(&format!("[{table}.model]")),
+                "{}",
+                e.message
+            );
+        }
+        other => panic!("expected a service error, got {other}"),
+    };
+
+    let pool = WorkerPool::new(&caller, Role::ActionReflector)
+        .await
+        .unwrap();
+    assert!(pool.wait_for(1, Duration::from_secs(30)).await);
+    let request = ActionReflectionRequest {
+        task_id: task_id.clone(),
+        step: 0,
+        instruction: "x".into(),
+        action: action.clone(),
+        description: "wait".into(),
+        thought: String::new(),
+        before: frame.clone(),
+        after: frame,
+    };
+    let error = within(
+        20,
+        "the action reflector answers",
+        pool.request::<_, ReflectionRecord>(request, Duration::from_secs(10)),
+    )
+    .await
+    .unwrap_err();
+    unavailable(error, "action-reflector");
+
+    let pool = WorkerPool::new(&caller, Role::Progressor).await.unwrap();
+    assert!(pool.wait_for(1, Duration::from_secs(30)).await);
+    let step = StepSummary {
+        step: 0,
+        action,
+        description: "wait".into(),
+        thought: String::new(),
+        action_reflection: None,
+        frame_after: None,
+    };
+    let request = ProgressRequest {
+        task_id,
+        step: 0,
+        instruction: "x".into(),
+        previous: None,
+        history: Vec::new(),
+        current: step,
+        reflections: Vec::new(),
+    };
+    let error = within(
+        20,
+        "the progressor answers",
+        pool.request::<_, ProgressRecord>(request, Duration::from_secs(10)),
+    )
+    .await
+    .unwrap_err();
+    unavailable(error, "progressor");
 }
