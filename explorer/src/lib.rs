@@ -1,14 +1,220 @@
-//! the Explorer: explores an unfamiliar app with no instruction, keeps what it learns in the knowledge store, and serves retrieval on the bus.
+//! The Explorer: explores an unfamiliar app with no instruction, keeps what it learns in the
+//! knowledge store, and serves retrieval on the bus.
 //!
-//! Today the process joins the bus, declares its liveliness token and waits for shutdown;
-//! its behaviour is added by the issue that owns this role (see ARCHITECTURE.md).
+//! - [`run`]: the service. Serves `knowledge/query` (as the knowledge role, `KnowledgeQuery`
+//!   -> `KnowledgeReply`) and `svc/explorer/{instance}` (`ExploreRequest` -> `ExploreReport`).
+//! - [`explore`]: one exploration run (explorer, summarizer and critic models, the bridge's
+//!   queryables).
+//! - [`safety`]: what exploration never does, checked before every action.
+//! - [`store`]: the SQLite knowledge store (FTS5, near-duplicate merging, schema version,
+//!   JSON import and export).
+//! - [`apps`]: which app an instruction names or implies (the alias table).
+//!
+//! Architecture invariant: the store file is opened only by this crate (the `mobileuse
+//! knowledge` command links it); every other role reaches knowledge through
+//! `knowledge/query`.
 
-use mobileuse_protocol::Bus;
+pub mod apps;
+pub mod explore;
+pub mod safety;
+pub mod store;
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use mobileuse_model::{ModelArgs, ModelClient, ModelConfig};
+use mobileuse_protocol::{
+    Bus, Envelope, ErrorCode, ExploreReport, ExploreRequest, KnowledgeQuery, KnowledgeReply, Role,
+    ServiceError,
+};
 use mobileuse_runtime::shutdown::Shutdown;
+use mobileuse_runtime::Common;
+use serde::Deserialize;
+use tracing::{info, warn};
 
-/// Runs until `shutdown` fires.
-pub async fn run(_config: (), bus: Bus, shutdown: Shutdown) -> anyhow::Result<()> {
-    tracing::debug!(instance = %bus.sender().instance, "waiting for shutdown");
+use crate::explore::{ExploreSettings, Models};
+use crate::store::KnowledgeStore;
+
+/// Flags of `mobileuse-explorer` beyond the common ones.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ExplorerArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// The knowledge store file [default: $XDG_DATA_HOME/mobileuse/knowledge.sqlite or
+    /// ~/.local/share/mobileuse/knowledge.sqlite].
+    #[arg(long, env = "MOBILEUSE_KNOWLEDGE_DB")]
+    pub knowledge_db: Option<PathBuf>,
+    /// Sampling temperature of the exploring agent (above 0, so runs differ) [default: 0.7].
+    #[arg(long, env = "MOBILEUSE_EXPLORE_TEMPERATURE")]
+    pub explore_temperature: Option<f32>,
+    /// Ask the critic after every this many steps, 0 for never [default: 3].
+    #[arg(long)]
+    pub critic_every: Option<u32>,
+}
+
+/// The `[explorer]` table.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExplorerFile {
+    pub model: Option<ModelConfig>,
+    pub knowledge_db: Option<PathBuf>,
+    pub explore_temperature: Option<f32>,
+    pub critic_every: Option<u32>,
+    pub critic_frames: Option<usize>,
+    pub max_reasks: Option<u32>,
+}
+
+/// The explorer's resolved settings.
+#[derive(Debug, Clone)]
+pub struct ExplorerConfig {
+    /// `None`: no model configured; exploration requests are refused with advice, knowledge
+    /// is still served.
+    pub model: Option<ModelConfig>,
+    pub knowledge_db: PathBuf,
+    pub explore_temperature: f32,
+    pub settings: ExploreSettings,
+}
+
+impl ExplorerArgs {
+    pub fn resolve(&self, common: &Common) -> anyhow::Result<ExplorerConfig> {
+        let file: ExplorerFile = common.file.section("explorer")?;
+        let temperature = self
+            .explore_temperature
+            .or(file.explore_temperature)
+            .unwrap_or(0.7);
+        if !(temperature > 0.0 && temperature <= 2.0) {
+            anyhow::bail!(
+                "--explore-temperature {temperature}: exploration needs a temperature above 0 \
+                 (and at most 2), so that runs try different things"
+            );
+        }
+        Ok(ExplorerConfig {
+            model: self.model.resolve(file.model),
+            knowledge_db: self
+                .knowledge_db
+                .clone()
+                .or(file.knowledge_db)
+                .unwrap_or_else(store::default_path),
+            explore_temperature: temperature,
+            settings: ExploreSettings {
+                critic_every: self.critic_every.or(file.critic_every).unwrap_or(3),
+                critic_frames: file.critic_frames.unwrap_or(3),
+                max_reasks: file.max_reasks.unwrap_or(2),
+            },
+        })
+    }
+}
+
+/// `--print-config` of the explorer (the API key masked by `ModelConfig`'s Debug).
+pub fn print_config(common: &Common, config: &ExplorerConfig) -> String {
+    format!(
+        "{}\n[explorer]\n{config:#?}",
+        mobileuse_runtime::print_common(common, &())
+    )
+}
+
+/// Serves knowledge queries and exploration requests until `shutdown`.
+pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow::Result<()> {
+    let path = config.knowledge_db.clone();
+    let store = tokio::task::spawn_blocking(move || KnowledgeStore::open(&path)).await??;
+    let store = Arc::new(Mutex::new(store));
+    let models = match &config.model {
+        Some(model) => {
+            let mut explorer = model.clone();
+            explorer.temperature = config.explore_temperature;
+            Some(Arc::new(Models {
+                explorer: ModelClient::new(explorer)?,
+                reviewer: ModelClient::new(model.clone())?,
+            }))
+        }
+        None => {
+            warn!(
+                "{}; knowledge is served, exploration is refused",
+                mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer")
+            );
+            None
+        }
+    };
+
+    let knowledge_bus = bus.as_role(Role::Knowledge);
+    let _knowledge_alive = knowledge_bus.declare_alive().await?;
+    let query_key = bus.keys().knowledge_query();
+    let knowledge_service = {
+        let store = store.clone();
+        knowledge_bus
+            .serve(&query_key, move |request: Envelope<KnowledgeQuery>| {
+                let store = store.clone();
+                async move { answer(store, request.body).await }
+            })
+            .await?
+    };
+
+    let explore_key = bus.keys().service(Role::Explorer, &bus.sender().instance);
+    // One exploration at a time per instance: two would fight over the phone.
+    let busy = Arc::new(tokio::sync::Mutex::new(()));
+    let explore_service = {
+        let bus2 = bus.clone();
+        let store = store.clone();
+        let settings = config.settings.clone();
+        bus.serve(&explore_key, move |request: Envelope<ExploreRequest>| {
+            let bus = bus2.clone();
+            let store = store.clone();
+            let models = models.clone();
+            let settings = settings.clone();
+            let busy = busy.clone();
+            async move {
+                let Some(models) = models else {
+                    return Err(ServiceError::new(
+                        ErrorCode::Unavailable,
+                        mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer"),
+                    ));
+                };
+                let request = request.body;
+                if request.app.trim().is_empty() {
+                    return Err(ServiceError::new(
+                        ErrorCode::BadRequest,
+                        "no app to explore",
+                    ));
+                }
+                let Ok(_guard) = busy.try_lock() else {
+                    return Err(ServiceError::new(
+                        ErrorCode::Unavailable,
+                        "this explorer is already exploring; wait for it or start another instance",
+                    ));
+                };
+                let report: ExploreReport =
+                    explore::explore(&bus, &models, &store, &settings, request).await?;
+                Ok(report)
+            }
+        })
+        .await?
+    };
+    info!(
+        %query_key,
+        %explore_key,
+        knowledge_db = %config.knowledge_db.display(),
+        "explorer serving"
+    );
     shutdown.wait().await;
+    drop(explore_service);
+    drop(knowledge_service);
     Ok(())
+}
+
+async fn answer(
+    store: Arc<Mutex<KnowledgeStore>>,
+    query: KnowledgeQuery,
+) -> Result<KnowledgeReply, ServiceError> {
+    let limit = query.limit.clamp(1, 100) as usize;
+    tokio::task::spawn_blocking(move || {
+        let store = store
+            .lock()
+            .map_err(|_| ServiceError::new(ErrorCode::Internal, "knowledge store lock poisoned"))?;
+        store
+            .search(&query.instruction, query.app.as_deref(), limit)
+            .map(|items| KnowledgeReply { items })
+            .map_err(|e| ServiceError::new(ErrorCode::Internal, e.to_string()))
+    })
+    .await
+    .map_err(|e| ServiceError::new(ErrorCode::Internal, e.to_string()))?
 }

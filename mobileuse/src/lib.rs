@@ -3,10 +3,14 @@
 //! - `monitor`: print every message on the bus ([`monitor`]);
 //! - `up`: a local stack, a Zenoh router in this process and every role as a child ([`up`]);
 //! - `devices`, `act`, `screenshot`: the phones the bridges serve, one action by hand, one
-//!   frame to a file ([`devices`], [`act`], [`screenshot`]).
+//!   frame to a file ([`devices`], [`act`], [`screenshot`]);
+//! - `explore`: one exploration of an app, and what it learned ([`explore`]);
+//! - `knowledge`: list, search, import and export the knowledge store ([`knowledge`]).
 
 pub mod act;
 pub mod devices;
+pub mod explore;
+pub mod knowledge;
 pub mod monitor;
 pub mod run;
 pub mod screenshot;
@@ -45,6 +49,10 @@ pub enum Command {
     Act(act::ActArgs),
     /// Save a fresh screenshot of a phone.
     Screenshot(screenshot::ScreenshotArgs),
+    /// Explore an app on a phone (no instruction) and print the knowledge it learned.
+    Explore(explore::ExploreArgs),
+    /// List, search, import or export the knowledge store.
+    Knowledge(knowledge::KnowledgeArgs),
 }
 
 pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -86,6 +94,22 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 return Ok(ExitCode::SUCCESS);
             };
             screenshot::run(&bus, args).await?;
+        }
+        Command::Explore(args) => {
+            let Some(bus) = open(&common, &shutdown).await? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            explore::run(&bus, args).await?;
+        }
+        Command::Knowledge(args) => {
+            let bus = match args.needs_bus() {
+                true => match open(&common, &shutdown).await? {
+                    Some(bus) => Some(bus),
+                    None => return Ok(ExitCode::SUCCESS),
+                },
+                false => None,
+            };
+            knowledge::run(bus.as_ref(), args).await?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -47,6 +47,10 @@ pub enum Entry {
     Finished {
         result: TaskResult,
     },
+    /// The knowledge retrieved for the task at its start (empty when off or unavailable).
+    Knowledge {
+        items: Vec<mobileuse_protocol::KnowledgeItem>,
+    },
 }
 
 /// Where journals live and how they are written.

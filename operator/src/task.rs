@@ -77,6 +77,8 @@ pub struct TaskState {
     counters: TaskCounters,
     pending: Option<Planned>,
     resumed_from: Option<u32>,
+    /// K_I, retrieved once at task start (journaled); `None` until then.
+    knowledge: Option<Vec<mobileuse_protocol::KnowledgeItem>>,
 }
 
 impl TaskState {
@@ -96,6 +98,7 @@ impl TaskState {
             counters: TaskCounters::default(),
             pending: None,
             resumed_from: None,
+            knowledge: None,
         }
     }
 
@@ -109,6 +112,7 @@ impl TaskState {
         for entry in entries {
             match entry {
                 Entry::Started { .. } | Entry::Finished { .. } => {}
+                Entry::Knowledge { items } => state.knowledge = Some(items),
                 Entry::Planned {
                     step,
                     thought,
@@ -304,6 +308,9 @@ async fn drive(shared: &Shared, state: &mut TaskState) -> Result<(TaskOutcome, S
     let contract = CoordinateContract::new(shared.model.config().family, info.screen)
         .map_err(|e| TaskError::Fatal(e.to_string()))?;
 
+    if state.knowledge.is_none() {
+        retrieve_knowledge(shared, state).await?;
+    }
     if state.frame.is_none() {
         state.frame = Some(capture(bus, state).await?);
     }
@@ -410,7 +417,7 @@ async fn plan(
         .join("\n");
     let inputs = OperatorInputs {
         instruction: state.request.instruction.clone(),
-        knowledge: String::new(),
+        knowledge: knowledge_text(state),
         notes: state.notes.join("\n"),
         history,
         feedback: state.feedback.clone().unwrap_or_default(),
@@ -539,7 +546,7 @@ async fn execute_step(
         frame_before: planned.frame_before.frame_id.clone(),
         frame_after: Some(frame_after.frame_id.clone()),
         execution,
-        knowledge_used: Vec::new(),
+        knowledge_used: knowledge_ids(state),
         usage: planned.usage.clone(),
     };
     publish(
@@ -988,4 +995,73 @@ async fn progress(
             None
         }
     }
+}
+
+/// How many knowledge items a task gets, and how long the knowledge service may take.
+const KNOWLEDGE_LIMIT: u32 = 5;
+const KNOWLEDGE_TIMEOUT: Duration = Duration::from_secs(3);
+
+/// Retrieves K_I for the instruction from the knowledge service (when the task has knowledge
+/// on) and journals it, so a resumed task uses the same items. An absent or failing service
+/// means no knowledge, never a failed task.
+async fn retrieve_knowledge(shared: &Shared, state: &mut TaskState) -> Result<(), TaskError> {
+    let items = if state.request.options.knowledge {
+        let bus = &shared.bus;
+        let query = mobileuse_protocol::KnowledgeQuery {
+            instruction: state.request.instruction.clone(),
+            app: None,
+            limit: KNOWLEDGE_LIMIT,
+        };
+        match bus
+            .query::<_, mobileuse_protocol::KnowledgeReply>(
+                &bus.keys().knowledge_query(),
+                query,
+                KNOWLEDGE_TIMEOUT,
+            )
+            .await
+        {
+            Ok(reply) => {
+                let items: Vec<_> = reply.body.items.into_iter().map(|s| s.item).collect();
+                info!(items = items.len(), "knowledge retrieved");
+                items
+            }
+            Err(e) => {
+                info!("going on without knowledge: {e}");
+                Vec::new()
+            }
+        }
+    } else {
+        Vec::new()
+    };
+    shared
+        .journal
+        .append(
+            &state.request.task_id,
+            &Entry::Knowledge {
+                items: items.clone(),
+            },
+        )
+        .await?;
+    state.knowledge = Some(items);
+    Ok(())
+}
+
+/// K_I as the prompt shows it, one item a line.
+fn knowledge_text(state: &TaskState) -> String {
+    state
+        .knowledge
+        .iter()
+        .flatten()
+        .map(|k| format!("- [{}] {}", k.app, k.text))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn knowledge_ids(state: &TaskState) -> Vec<mobileuse_protocol::KnowledgeId> {
+    state
+        .knowledge
+        .iter()
+        .flatten()
+        .map(|k| k.knowledge_id.clone())
+        .collect()
 }

@@ -1,0 +1,368 @@
+//! The Explorer end to end, every part a real process but the model: a Zenoh router, the
+//! device bridge with the simulated phone, the explorer, the operator, and `mobileuse
+//! explore` / `mobileuse run`, with the scripted model server for the explorer, summarizer,
+//! critic and operator roles.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_model::{CoordinateContract, ModelFamily};
+use mobileuse_protocol::{
+    DeviceSerial, ExploreReport, ExploreRequest, Point, Role, Size, TaskId, WorkerPool,
+};
+use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
+use serde_json::json;
+
+/// A reply in the Qwen2.5-VL format, with coordinates given in device pixels.
+fn reply(thought: &str, description: &str, mut arguments: serde_json::Value) -> ScriptEntry {
+    let contract = CoordinateContract::new(
+        ModelFamily::Qwen25Vl,
+        Size {
+            width: 1080,
+            height: 2400,
+        },
+    )
+    .unwrap();
+    for field in ["coordinate", "coordinate2"] {
+        if let Some(p) = arguments.get(field).cloned() {
+            let device = Point {
+                x: p[0].as_i64().unwrap() as i32,
+                y: p[1].as_i64().unwrap() as i32,
+            };
+            let model = contract.to_model(device);
+            arguments[field] = json!([model.x.round() as i64, model.y.round() as i64]);
+        }
+    }
+    let call = json!({"name": "mobile_use", "arguments": arguments});
+    ScriptEntry::reply(format!(
+        "Thought: {thought}\nAction: {description}\n<tool_call>\n{call}\n</tool_call>"
+    ))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mobileuse-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn explorer(router: &Router, model: &ScriptedModel, db: &Path, critic_every: &str) -> Proc {
+    Proc::spawn(
+        "mobileuse-explorer",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--instance",
+            "explorer-e2e",
+            "--model-url",
+            &model.base_url(),
+            "--model",
+            "qwen2.5-vl-scripted",
+            "--knowledge-db",
+            db.to_str().unwrap(),
+            "--critic-every",
+            critic_every,
+        ],
+    )
+}
+
+async fn wait_for(router: &Router, role: Role) {
+    let caller = router.client(Role::Cli, "probe").await;
+    let pool = WorkerPool::new(&caller, role).await.unwrap();
+    assert!(
+        pool.wait_for(1, Duration::from_secs(30)).await,
+        "{role} alive"
+    );
+}
+
+const NEW_NOTE_TIP: &str =
+    "New notes are created with the round + button at the bottom right of the note list.";
+const BACK_TIP: &str = "Back from the note editor returns to the note list and keeps the note.";
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn exploration_stores_knowledge_that_a_later_task_prompt_contains() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    let script = Script::for_role(
+        "explorer",
+        vec![
+            reply(
+                "The + button probably makes a note.",
+                "Tap the + button",
+                json!({"action": "click", "coordinate": [948, 2136]}),
+            ),
+            reply(
+                "Go back to see whether the note stays.",
+                "Go back",
+                json!({"action": "system_button", "button": "Back"}),
+            ),
+            reply(
+                "Seen enough.",
+                "Finish",
+                json!({"action": "terminate", "status": "success"}),
+            ),
+        ],
+    )
+    .with_role(
+        "explorer_summarizer",
+        vec![
+            ScriptEntry::reply(format!("Knowledge:\n- {NEW_NOTE_TIP}")),
+            ScriptEntry::reply(format!("Knowledge:\n- {BACK_TIP}")),
+        ],
+    )
+    .with_role(
+        "explorer_critic",
+        vec![ScriptEntry::reply(
+            "Advice: Try the search icon at the top next.",
+        )],
+    )
+    .with_role(
+        "operator",
+        vec![reply(
+            "Nothing to do here.",
+            "Finish",
+            json!({"action": "terminate", "status": "success"}),
+        )],
+    );
+    let model = ScriptedModel::start(script).await.unwrap();
+    let dir = temp_dir("explore");
+    let db = dir.join("knowledge.sqlite");
+    let mut explorer = explorer(&router, &model, &db, "2");
+    explorer.wait_for_line("explorer serving", 30).await;
+    wait_for(&router, Role::Explorer).await;
+
+    let mut explore = Proc::spawn(
+        "mobileuse",
+        &[
+            "--connect",
+            &router.endpoint,
+            "explore",
+            "--device",
+            &rig.serial,
+            "--app",
+            "Notes",
+            "--steps",
+            "6",
+        ],
+    );
+    let summary = explore.wait_for_line("learned", 120).await;
+    assert!(summary.contains("in 3 steps"), "{summary}");
+    assert!(summary.contains("learned 2 items"), "{summary}");
+    let status = within(30, "mobileuse explore", explore.child.wait())
+        .await
+        .unwrap();
+    assert!(status.success());
+
+    // The explorer's model calls: temperature above 0, the screenshot, the critic's advice
+    // reaching the next exploring prompt, before/after frames for the summarizer.
+    let explorer_calls = model.requests_for("explorer");
+    assert_eq!(explorer_calls.len(), 3);
+    for call in &explorer_calls {
+        let temperature = call.body["temperature"].as_f64().unwrap();
+        assert!(
+            (temperature - 0.7).abs() < 1e-6,
+            "explores at 0.7: {temperature}"
+        );
+        assert_eq!(call.image_urls().len(), 1);
+        assert!(call.all_text().contains("You never uninstall apps"));
+    }
+    assert!(
+        explorer_calls[2].all_text().contains("Try the search icon"),
+        "the critic's advice reaches the next prompt"
+    );
+    assert!(
+        explorer_calls[1].all_text().contains(NEW_NOTE_TIP),
+        "what was learned is shown to the explorer"
+    );
+    let summarizer_calls = model.requests_for("explorer_summarizer");
+    assert_eq!(summarizer_calls.len(), 2);
+    assert_eq!(
+        summarizer_calls[0].image_urls().len(),
+        2,
+        "before and after"
+    );
+    assert_eq!(model.requests_for("explorer_critic").len(), 1);
+
+    // The store holds the items, with their run, as `mobileuse knowledge list` shows.
+    let mut list = Proc::spawn(
+        "mobileuse",
+        &["knowledge", "--db", db.to_str().unwrap(), "list", "--json"],
+    );
+    let line = list.wait_for_line("[", 30).await;
+    let items: Vec<serde_json::Value> = serde_json::from_str(&line).unwrap();
+    assert_eq!(items.len(), 2, "{line}");
+    assert!(items.iter().all(|i| i["app"] == "Notes"
+        && i["source_run"]
+            .as_str()
+            .is_some_and(|r| r.starts_with("explore-"))));
+
+    // A later task: the operator's prompt contains the items, its step record names them.
+    let journal = dir.join("journal");
+    let _operator = Proc::spawn(
+        "mobileuse-operator",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--instance",
+            "operator-e2e",
+            "--model-url",
+            &model.base_url(),
+            "--model",
+            "qwen2.5-vl-scripted",
+            "--journal-dir",
+            journal.to_str().unwrap(),
+        ],
+    );
+    wait_for(&router, Role::Operator).await;
+    let mut run = Proc::spawn(
+        "mobileuse",
+        &[
+            "--connect",
+            &router.endpoint,
+            "run",
+            "--device",
+            &rig.serial,
+            "--json",
+            "Create a note called Shopping",
+        ],
+    );
+    let step = run.wait_for_line("knowledge_used", 120).await;
+    let record: serde_json::Value = serde_json::from_str(&step).unwrap();
+    let used: Vec<&str> = record["knowledge_used"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    let ids: Vec<&str> = items
+        .iter()
+        .map(|i| i["knowledge_id"].as_str().unwrap())
+        .collect();
+    assert_eq!(used.len(), 2, "{step}");
+    assert!(
+        ids.iter().all(|id| used.contains(id)),
+        "{used:?} vs {ids:?}"
+    );
+    let status = within(120, "the task", run.child.wait()).await.unwrap();
+    assert!(status.success());
+    let operator_calls = model.requests_for("operator");
+    assert_eq!(operator_calls.len(), 1);
+    let prompt = operator_calls[0].all_text();
+    assert!(prompt.contains(NEW_NOTE_TIP), "{prompt}");
+    assert!(prompt.contains(BACK_TIP), "{prompt}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn exploration_stops_at_its_budgets_and_refuses_destructive_actions() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    let mut script = Script::for_role(
+        "explorer",
+        vec![
+            reply(
+                "Let me see what the dialer offers.",
+                "Open the Phone app",
+                json!({"action": "open", "text": "Phone"}),
+            ),
+            reply(
+                "Call the first contact.",
+                "Press the call key",
+                json!({"action": "key", "text": "KEYCODE_CALL"}),
+            ),
+            reply(
+                "Scroll the list.",
+                "Swipe up on the note list",
+                json!({"action": "swipe", "coordinate": [540, 1600], "coordinate2": [540, 900]}),
+            )
+            .latency(200),
+        ],
+    )
+    .with_role(
+        "explorer_summarizer",
+        vec![ScriptEntry::reply("Knowledge: none")],
+    )
+    .with_role(
+        "explorer_critic",
+        vec![ScriptEntry::reply(
+            "Advice: Open a note and look at its menu.",
+        )],
+    );
+    script.when_exhausted = Exhausted::RepeatLast;
+    let model = ScriptedModel::start(script).await.unwrap();
+    let dir = temp_dir("budget");
+    let db = dir.join("knowledge.sqlite");
+    let mut explorer = explorer(&router, &model, &db, "3");
+    explorer.wait_for_line("explorer serving", 30).await;
+    wait_for(&router, Role::Explorer).await;
+    let caller = router.client(Role::Cli, "budget-test").await;
+    let pool = WorkerPool::new(&caller, Role::Explorer).await.unwrap();
+    let device = DeviceSerial::new(rig.serial.clone()).unwrap();
+    assert!(pool.wait_for(1, Duration::from_secs(10)).await);
+
+    // The step budget, with two destructive proposals refused first.
+    let report: ExploreReport = pool
+        .request::<ExploreRequest, ExploreReport>(
+            ExploreRequest {
+                run_id: TaskId::new("explore-steps").unwrap(),
+                device: device.clone(),
+                app: "Notes".into(),
+                max_steps: 4,
+                max_duration_ms: 120_000,
+            },
+            Duration::from_secs(150),
+        )
+        .await
+        .unwrap()
+        .reply
+        .body;
+    assert_eq!(report.steps, 4, "{report:?}");
+    assert!(report.stopped_because.contains("step budget"), "{report:?}");
+    assert!(report.learned.is_empty(), "the summarizer said none");
+    let state = rig.state().await;
+    assert_eq!(
+        state["foreground"], "com.simphone.notes",
+        "the Phone app was never opened: {}",
+        state["foreground"]
+    );
+    let calls = model.requests_for("explorer");
+    assert_eq!(calls.len(), 4);
+    let second = calls[1].all_text();
+    assert!(
+        second.contains("REFUSED") && second.contains("refused and not executed"),
+        "the model is told its action was refused: {second}"
+    );
+    assert!(calls[2].all_text().contains("calls, hangs up or powers"));
+    assert_eq!(
+        model.requests_for("explorer_summarizer").len(),
+        2,
+        "only the two executed swipes are summarized"
+    );
+
+    // The time budget.
+    let started = Instant::now();
+    let report: ExploreReport = pool
+        .request::<ExploreRequest, ExploreReport>(
+            ExploreRequest {
+                run_id: TaskId::new("explore-time").unwrap(),
+                device,
+                app: "Notes".into(),
+                max_steps: 1000,
+                max_duration_ms: 2500,
+            },
+            Duration::from_secs(30),
+        )
+        .await
+        .unwrap()
+        .reply
+        .body;
+    let elapsed = started.elapsed();
+    assert!(report.stopped_because.contains("time budget"), "{report:?}");
+    assert!(report.steps < 1000);
+    assert!(
+        elapsed < Duration::from_millis(2500 + 3000),
+        "stopped near its budget: {elapsed:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
