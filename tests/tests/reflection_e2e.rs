@@ -373,13 +373,37 @@ async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn the_trajectory_reflector_breaks_a_loop_on_a_banner_that_ignores_taps() {
+    // The same tap three times: the repeated-action trigger.
+    banner_loop(
+        "loop",
+        [540; 3],
+        "the same action was taken 3 times in a row",
+    )
+    .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn three_taps_that_change_nothing_fire_the_unchanged_screen_trigger() {
+    // Three different spots of the banner: no repeat, no cycle, but the bridge's content
+    // hash shows the screen stayed the same for three steps.
+    banner_loop(
+        "unchanged",
+        [200, 540, 880],
+        "the screen did not change for 3 steps",
+    )
+    .await;
+}
+
+/// The model taps the banner that ignores taps at `xs` (y = 350) three times, the trajectory
+/// reflector is called for `trigger` and advises the Bluetooth switch, the task succeeds.
+async fn banner_loop(name: &str, xs: [i32; 3], trigger: &str) {
     const ADVICE: &str = "The banner at the top ignores taps. Stop tapping it and tap the \
         Bluetooth switch on the right of the Bluetooth row.";
-    let banner = || {
+    let banner = |x: i32| {
         reply(
             "The banner should lead to Bluetooth.",
             "Tap the suggestion banner",
-            json!({"action": "click", "coordinate": [540, 350]}),
+            json!({"action": "click", "coordinate": [x, 350]}),
         )
     };
     let operator = vec![
@@ -388,9 +412,9 @@ async fn the_trajectory_reflector_breaks_a_loop_on_a_banner_that_ignores_taps() 
             "Open Settings",
             json!({"action": "open", "text": "Settings"}),
         ),
-        banner(),
-        banner(),
-        banner(),
+        banner(xs[0]),
+        banner(xs[1]),
+        banner(xs[2]),
         reply(
             "Use the Bluetooth switch.",
             "Tap the Bluetooth switch",
@@ -407,7 +431,7 @@ async fn the_trajectory_reflector_breaks_a_loop_on_a_banner_that_ignores_taps() 
     ];
     let trajectory = vec![ok(&format!("Verdict: off_track\nAdvice: {ADVICE}"))];
     let stack = Stack::start(
-        "loop",
+        name,
         script(operator, action, trajectory, vec![really_done()]),
         1,
     )
@@ -422,9 +446,16 @@ async fn the_trajectory_reflector_breaks_a_loop_on_a_banner_that_ignores_taps() 
     );
     let reviews = stack.model.requests_for("trajectory_reflector");
     assert_eq!(reviews.len(), 1, "one review, after the third tap");
-    assert!(reviews[0]
-        .all_text()
-        .contains("the same action was taken 3 times in a row"));
+    assert!(
+        reviews[0].all_text().contains(trigger),
+        "the review says why it was called: {}",
+        reviews[0].all_text()
+    );
+    assert_eq!(
+        reviews[0].image_urls().len(),
+        4,
+        "the after-frames of the last steps"
+    );
     let prompts = stack.operator_prompts();
     assert!(
         prompts[4].contains(ADVICE),
