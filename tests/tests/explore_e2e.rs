@@ -366,3 +366,76 @@ async fn exploration_stops_at_its_budgets_and_refuses_destructive_actions() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `mobileuse knowledge --db DB ARGS...` and returns its standard output lines.
+async fn knowledge(db: &Path, args: &[&str]) -> Vec<String> {
+    let mut all = vec!["knowledge", "--db", db.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let mut proc = Proc::spawn("mobileuse", &all);
+    let status = within(30, "mobileuse knowledge", proc.child.wait())
+        .await
+        .unwrap();
+    let mut lines = Vec::new();
+    while let Ok(line) = proc.lines.try_recv() {
+        lines.push(line);
+    }
+    assert!(status.success(), "mobileuse knowledge {args:?}: {lines:?}");
+    lines
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_knowledge_command_imports_the_reference_shapes_searches_and_exports() {
+    let dir = temp_dir("knowledge-cli");
+    let db = dir.join("knowledge.sqlite");
+    let apps = dir.join("apps.json");
+    std::fs::write(
+        &apps,
+        r#"{"Clock": "Alarms are on the Alarm tab.\nThe + button on the Alarm tab adds an alarm.",
+            "Notes": "New notes start with the + button."}"#,
+    )
+    .unwrap();
+    let tips = dir.join("tips.json");
+    std::fs::write(
+        &tips,
+        r#"{"Turn on airplane mode in the settings": ["Airplane mode is under Network & internet."],
+            "Set an alarm for 7am": ["alarms are on the alarm tab"]}"#,
+    )
+    .unwrap();
+    let out = knowledge(&db, &["import", apps.to_str().unwrap()]).await;
+    assert!(out[0].contains("imported 3 items"), "{out:?}");
+    let out = knowledge(&db, &["import", tips.to_str().unwrap()]).await;
+    assert!(out[0].contains("1 new, 1 merged"), "{out:?}");
+
+    let found = knowledge(&db, &["search", "Wake me up at 6:30 with an alarm"]).await;
+    assert_eq!(found.len(), 2, "the Clock items only: {found:?}");
+    assert!(found.iter().all(|l| l.contains("[Clock]")), "{found:?}");
+    let listed = knowledge(&db, &["list", "--app", "Settings"]).await;
+    assert_eq!(listed.len(), 1, "{listed:?}");
+
+    let export = dir.join("export.json");
+    knowledge(&db, &["export", export.to_str().unwrap()]).await;
+    let copy = dir.join("copy.sqlite");
+    let out = knowledge(&copy, &["import", export.to_str().unwrap()]).await;
+    assert!(out[0].contains("imported 4 items"), "{out:?}");
+    assert_eq!(
+        knowledge(&copy, &["list", "--json"]).await,
+        knowledge(&db, &["list", "--json"]).await,
+        "export and import keep every item as it was"
+    );
+
+    // A damaged store is reported, not replaced.
+    std::fs::write(&db, b"definitely not sqlite, just text that is long enough").unwrap();
+    let before = std::fs::read(&db).unwrap();
+    let mut proc = Proc::spawn(
+        "mobileuse",
+        &["knowledge", "--db", db.to_str().unwrap(), "list"],
+    );
+    let line = proc.wait_for_line("not a knowledge store", 30).await;
+    assert!(line.contains("mv "), "{line}");
+    let status = within(30, "mobileuse knowledge", proc.child.wait())
+        .await
+        .unwrap();
+    assert!(!status.success());
+    assert_eq!(std::fs::read(&db).unwrap(), before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
