@@ -64,6 +64,9 @@ services:
   explorer:
     <<: *role
     command: ["mobileuse-explorer"]
+    environment:
+      <<: *env
+      MOBILEUSE_KNOWLEDGE_DB: /var/lib/mobileuse/knowledge.sqlite
     volumes: ["knowledge:/var/lib/mobileuse"]
 
 volumes:

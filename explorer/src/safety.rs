@@ -8,9 +8,9 @@
 //! - `key` events that call, hang up, or power or lock the phone (CALL, ENDCALL, POWER,
 //!   SLEEP, ...);
 //! - typing what looks like a phone number;
-//! - any action whose description or thought says it uninstalls, resets, erases, wipes,
-//!   formats, sends, calls, dials, buys, pays, purchases, subscribes, or deletes an account
-//!   or all data.
+//! - any action whose description or thought says it uninstalls, factory-resets, erases,
+//!   wipes, formats storage, sends, calls, dials, buys, pays, purchases, subscribes, or
+//!   deletes an account or all data; in Settings, anything that says "reset" (Reset options).
 //!
 //! A refused action is not sent to the device; the explorer records it and tells the model
 //! why in its next prompt.
@@ -57,7 +57,9 @@ const NEVER_WORDS: &[&str] = &[
     "reset all",
     "erase",
     "wipe",
-    "format",
+    "format storage",
+    "format sd card",
+    "format the phone",
     "send",
     "sending",
     "call",
@@ -141,6 +143,12 @@ pub fn check(action: &Action, description: &str, thought: &str, app: &str) -> Re
         return Ok(());
     }
     for said in [description, thought] {
+        if explored == "Settings" && contains_phrase(said, "reset") {
+            return Err(Refusal(format!(
+                "the action is described as \"{}\": nothing in Settings is ever reset while exploring",
+                said.trim()
+            )));
+        }
         if let Some(word) = NEVER_WORDS.iter().find(|w| contains_phrase(said, w)) {
             return Err(Refusal(format!(
                 "the action is described as \"{}\" ({word}): exploration never uninstalls, resets, \
@@ -235,5 +243,8 @@ mod tests {
         )
         .is_ok());
         assert!(check(&click(), "Tap + to add a note", "", "Notes").is_ok());
+        assert!(check(&click(), "Tap Reset options", "", "Settings").is_err());
+        assert!(check(&click(), "Tap Reset on the stopwatch", "", "Clock").is_ok());
+        assert!(check(&click(), "Change the date format", "", "Clock").is_ok());
     }
 }

@@ -208,4 +208,29 @@ mod tests {
         assert!(err.to_string().contains("line 1"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn retrieved_knowledge_is_read_back_for_a_resume() {
+        let dir = std::env::temp_dir().join(format!("mu-journal-kn-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let journal = Journal::open(&dir).unwrap();
+        let task = TaskId::new("t1").unwrap();
+        let knowledge = Entry::Knowledge {
+            items: vec![mobileuse_protocol::KnowledgeItem {
+                knowledge_id: mobileuse_protocol::KnowledgeId::new("kn-7").unwrap(),
+                app: "Notes".into(),
+                text: "New notes start with the + button.".into(),
+                source_run: Some("explore-1".into()),
+                created_at_ms: 1,
+            }],
+        };
+        for entry in [Entry::Started { request: request() }, knowledge.clone()] {
+            journal.append(&task, &entry).await.unwrap();
+        }
+        let entries = journal.read(&task).unwrap();
+        assert_eq!(entries[1], knowledge);
+        let state = crate::task::TaskState::replay(entries).unwrap();
+        assert!(format!("{state:?}").contains("kn-7"), "{state:?}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
