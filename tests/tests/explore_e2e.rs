@@ -197,6 +197,28 @@ async fn exploration_stores_knowledge_that_a_later_task_prompt_contains() {
             .as_str()
             .is_some_and(|r| r.starts_with("explore-"))));
 
+    // The retrieval service answers as the operator will ask it.
+    let mut search = Proc::spawn(
+        "mobileuse",
+        &[
+            "--connect",
+            &router.endpoint,
+            "knowledge",
+            "search",
+            "--bus",
+            "Create a note called Shopping",
+        ],
+    );
+    let first = search.wait_for_line("[Notes]", 30).await;
+    assert!(
+        first.contains(NEW_NOTE_TIP) || first.contains(BACK_TIP),
+        "{first}"
+    );
+    let status = within(30, "knowledge search", search.child.wait())
+        .await
+        .unwrap();
+    assert!(status.success());
+
     // A later task: the operator's prompt contains the items, its step record names them.
     let journal = dir.join("journal");
     let _operator = Proc::spawn(
@@ -320,7 +342,7 @@ async fn exploration_stops_at_its_budgets_and_refuses_destructive_actions() {
     assert_eq!(report.steps, 4, "{report:?}");
     assert!(report.stopped_because.contains("step budget"), "{report:?}");
     assert!(report.learned.is_empty(), "the summarizer said none");
-    let state = rig.state().await;
+    let state = within(30, "the phone state", rig.state()).await;
     assert_eq!(
         state["foreground"], "com.simphone.notes",
         "the Phone app was never opened: {}",
