@@ -369,6 +369,11 @@ async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
         "before and after screenshots"
     );
     assert!(checks[3].all_text().contains("Type Groceries"));
+    assert!(
+        checks[3].all_text().contains("Changed regions"),
+        "the model is told where Perception found changes: {}",
+        checks[3].all_text()
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
@@ -456,6 +461,15 @@ async fn banner_loop(name: &str, xs: [i32; 3], trigger: &str) {
         4,
         "the after-frames of the last steps"
     );
+    let checks = stack.model.requests_for("action_reflector");
+    assert_eq!(checks.len(), 5, "every device step was checked");
+    for check in &checks[1..4] {
+        assert!(
+            check.all_text().contains("No visible change"),
+            "the model is told a banner tap changed nothing: {}",
+            check.all_text()
+        );
+    }
     let prompts = stack.operator_prompts();
     assert!(
         prompts[4].contains(ADVICE),
