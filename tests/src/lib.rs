@@ -2,7 +2,9 @@
 //! the workspace's binaries started as child processes, and deadlines on everything.
 //!
 //! The binaries are found next to the test executable's `deps/` folder (the workspace's
-//! `target/debug`), which `cargo test --workspace` fills before any test runs.
+//! `target/debug`). `cargo test` builds a crate's executable only for that crate's own
+//! integration tests, so `cargo build --workspace` must run first (the README's test command
+//! does).
 
 use std::net::TcpListener;
 use std::path::PathBuf;
@@ -33,7 +35,7 @@ pub fn bin(name: &str) -> PathBuf {
     let path = bin_dir().join(name);
     assert!(
         path.exists(),
-        "{} is missing; run the tests with `cargo test --workspace` so every binary is built",
+        "{} is missing; build every binary first: `cargo build --workspace && cargo nextest run --workspace`",
         path.display()
     );
     path
