@@ -22,6 +22,12 @@ x-role: &role
     MOBILEUSE_ZENOH_CONNECT: tcp/router:7447
     MOBILEUSE_BUS_ROOT: ${MOBILEUSE_BUS_ROOT:-mobileuse}
     RUST_LOG: ${RUST_LOG:-info}
+    # The model every model-calling role uses (give a role its own in a --config file's
+    # [ROLE.model] table). Empty: the roles run and refuse work with advice.
+    MOBILEUSE_MODEL_URL: ${MOBILEUSE_MODEL_URL:-}
+    MOBILEUSE_MODEL: ${MOBILEUSE_MODEL:-}
+    MOBILEUSE_API_KEY: ${MOBILEUSE_API_KEY:-}
+    MOBILEUSE_MODEL_FAMILY: ${MOBILEUSE_MODEL_FAMILY:-qwen2.5-vl}
   # SIGTERM: every role stops within 2 s.
   stop_grace_period: 5s
 
@@ -43,6 +49,9 @@ services:
   operator:
     <<: *role
     command: ["mobileuse-operator"]
+    environment:
+      <<: *env
+      MOBILEUSE_JOURNAL_DIR: /var/lib/mobileuse/journal
     volumes: ["operator-journal:/var/lib/mobileuse"]
 
   action-reflector:

@@ -372,7 +372,10 @@ async fn drive(shared: &Shared, state: &mut TaskState) -> Result<(TaskOutcome, S
             }
         };
 
-        let next = execute_step(shared, state, planned).await?;
+        let step_span = info_span!("step", step = planned.step);
+        let next = execute_step(shared, state, planned)
+            .instrument(step_span)
+            .await?;
         if let Next::Finish(outcome, reason) = next {
             return Ok((outcome, reason));
         }
