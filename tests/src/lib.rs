@@ -339,3 +339,41 @@ impl PhoneRig {
             .unwrap_or_else(|e| panic!("simctl state is not JSON ({e}): {text}"))
     }
 }
+
+/// Scripted model replies for the multi-process tests.
+pub mod script {
+    use mobileuse_model::{CoordinateContract, ModelFamily};
+    use mobileuse_protocol::{Point, Size};
+    use mobileuse_test_support::ScriptEntry;
+    use serde_json::json;
+
+    /// A reply in the Qwen2.5-VL format for the simulated phone's 1080x2400 screen:
+    /// `coordinate`/`coordinate2` are given in device pixels and written in the model's
+    /// smart-resized space, as the real model would write them.
+    pub fn reply(
+        thought: &str,
+        description: &str,
+        mut arguments: serde_json::Value,
+    ) -> ScriptEntry {
+        let screen = Size {
+            width: 1080,
+            height: 2400,
+        };
+        let contract =
+            CoordinateContract::new(ModelFamily::Qwen25Vl, screen).expect("valid screen");
+        for field in ["coordinate", "coordinate2"] {
+            if let Some(p) = arguments.get(field).cloned() {
+                let device = Point {
+                    x: p[0].as_i64().expect("x") as i32,
+                    y: p[1].as_i64().expect("y") as i32,
+                };
+                let model = contract.to_model(device);
+                arguments[field] = json!([model.x.round() as i64, model.y.round() as i64]);
+            }
+        }
+        let call = json!({"name": "mobile_use", "arguments": arguments});
+        ScriptEntry::reply(format!(
+            "Thought: {thought}\nAction: {description}\n<tool_call>\n{call}\n</tool_call>"
+        ))
+    }
+}

@@ -6,39 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use mobileuse_e2e::script::reply;
 use mobileuse_e2e::{within, PhoneRig, Proc, Router};
-use mobileuse_model::{CoordinateContract, ModelFamily};
-use mobileuse_protocol::{
-    DeviceSerial, ExploreReport, ExploreRequest, Point, Role, Size, TaskId, WorkerPool,
-};
+use mobileuse_protocol::{DeviceSerial, ExploreReport, ExploreRequest, Role, TaskId, WorkerPool};
 use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
-
-/// A reply in the Qwen2.5-VL format, with coordinates given in device pixels.
-fn reply(thought: &str, description: &str, mut arguments: serde_json::Value) -> ScriptEntry {
-    let contract = CoordinateContract::new(
-        ModelFamily::Qwen25Vl,
-        Size {
-            width: 1080,
-            height: 2400,
-        },
-    )
-    .unwrap();
-    for field in ["coordinate", "coordinate2"] {
-        if let Some(p) = arguments.get(field).cloned() {
-            let device = Point {
-                x: p[0].as_i64().unwrap() as i32,
-                y: p[1].as_i64().unwrap() as i32,
-            };
-            let model = contract.to_model(device);
-            arguments[field] = json!([model.x.round() as i64, model.y.round() as i64]);
-        }
-    }
-    let call = json!({"name": "mobile_use", "arguments": arguments});
-    ScriptEntry::reply(format!(
-        "Thought: {thought}\nAction: {description}\n<tool_call>\n{call}\n</tool_call>"
-    ))
-}
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("mobileuse-e2e-{name}-{}", std::process::id()));

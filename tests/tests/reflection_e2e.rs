@@ -7,43 +7,14 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use mobileuse_e2e::script::reply;
 use mobileuse_e2e::{within, PhoneRig, Proc, Router};
-use mobileuse_model::{CoordinateContract, ModelFamily};
-use mobileuse_protocol::{
-    Point, ReflectionLevel, ReflectionOutcome, ReflectionRecord, Role, Size, WorkerPool,
-};
+use mobileuse_protocol::{ReflectionLevel, ReflectionOutcome, ReflectionRecord, Role, WorkerPool};
 use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
 
 const NOTE_TASK: &str = "Create a note titled Groceries with milk and eggs";
 const BLUETOOTH_TASK: &str = "Turn on Bluetooth";
-
-/// A reply in the Qwen2.5-VL format, coordinates given in device pixels and written in the
-/// model's smart-resized space, as the real model would.
-fn reply(thought: &str, description: &str, mut arguments: serde_json::Value) -> ScriptEntry {
-    let contract = CoordinateContract::new(
-        ModelFamily::Qwen25Vl,
-        Size {
-            width: 1080,
-            height: 2400,
-        },
-    )
-    .unwrap();
-    for field in ["coordinate", "coordinate2"] {
-        if let Some(p) = arguments.get(field).cloned() {
-            let device = Point {
-                x: p[0].as_i64().unwrap() as i32,
-                y: p[1].as_i64().unwrap() as i32,
-            };
-            let model = contract.to_model(device);
-            arguments[field] = json!([model.x.round() as i64, model.y.round() as i64]);
-        }
-    }
-    let call = json!({"name": "mobile_use", "arguments": arguments});
-    ScriptEntry::reply(format!(
-        "Thought: {thought}\nAction: {description}\n<tool_call>\n{call}\n</tool_call>"
-    ))
-}
 
 fn open_notes() -> ScriptEntry {
     reply(
