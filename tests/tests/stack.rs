@@ -16,6 +16,18 @@ const ROLES: &[&str] = &[
     "explorer",
 ];
 
+/// The roles on the bus: one per process, plus the knowledge service the explorer also runs.
+const ALIVE_ROLES: &[&str] = &[
+    "device-bridge",
+    "operator",
+    "action-reflector",
+    "trajectory-reflector",
+    "global-reflector",
+    "progressor",
+    "explorer",
+    "knowledge",
+];
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn up_then_monitor_shows_every_role_and_sigterm_cleans_up() {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
@@ -34,7 +46,7 @@ async fn up_then_monitor_shows_every_role_and_sigterm_cleans_up() {
     );
     let mut alive = BTreeSet::new();
     within(30, "every role alive in the monitor", async {
-        while alive.len() < ROLES.len() {
+        while alive.len() < ALIVE_ROLES.len() {
             let line = monitor.lines.recv().await.expect("monitor output");
             let Ok(event) = serde_json::from_str::<serde_json::Value>(&line) else {
                 continue; // the "watching ..." banner and log lines
@@ -43,7 +55,7 @@ async fn up_then_monitor_shows_every_role_and_sigterm_cleans_up() {
                 let key = event["key"].as_str().unwrap();
                 let role = key.split('/').nth(2).unwrap().to_owned();
                 assert!(
-                    ROLES.contains(&role.as_str()),
+                    ALIVE_ROLES.contains(&role.as_str()),
                     "unexpected role {role} in {key}"
                 );
                 alive.insert(role);
