@@ -94,6 +94,40 @@ impl Router {
     }
 }
 
+impl Router {
+    /// Waits until at least one instance of `role` is alive on this router (30 s at most).
+    pub async fn wait_for_role(&self, role: Role) {
+        let caller = self.client(Role::Cli, "probe").await;
+        let pool = mobileuse_protocol::WorkerPool::new(&caller, role)
+            .await
+            .expect("liveliness subscriber");
+        assert!(
+            pool.wait_for(1, Duration::from_secs(30)).await,
+            "{role} alive"
+        );
+    }
+}
+
+/// An operator process connected to `router`, calling the model at `model_url` and keeping
+/// its journal in `journal`.
+pub fn spawn_operator(router: &Router, model_url: &str, journal: &std::path::Path) -> Proc {
+    Proc::spawn(
+        "mobileuse-operator",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--instance",
+            "operator-e2e",
+            "--model-url",
+            model_url,
+            "--model",
+            "qwen2.5-vl-scripted",
+            "--journal-dir",
+            journal.to_str().expect("utf-8 journal path"),
+        ],
+    )
+}
+
 /// Awaits `future` for at most `seconds`, panicking with `what` when it takes longer.
 pub async fn within<F: std::future::Future>(seconds: u64, what: &str, future: F) -> F::Output {
     tokio::time::timeout(Duration::from_secs(seconds), future)

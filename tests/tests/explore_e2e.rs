@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mobileuse_e2e::script::reply;
-use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router};
 use mobileuse_protocol::{DeviceSerial, ExploreReport, ExploreRequest, Role, TaskId, WorkerPool};
 use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
@@ -37,15 +37,6 @@ fn explorer(router: &Router, model: &ScriptedModel, db: &Path, critic_every: &st
             critic_every,
         ],
     )
-}
-
-async fn wait_for(router: &Router, role: Role) {
-    let caller = router.client(Role::Cli, "probe").await;
-    let pool = WorkerPool::new(&caller, role).await.unwrap();
-    assert!(
-        pool.wait_for(1, Duration::from_secs(30)).await,
-        "{role} alive"
-    );
 }
 
 const NEW_NOTE_TIP: &str =
@@ -102,7 +93,7 @@ async fn exploration_stores_knowledge_that_a_later_task_prompt_contains() {
     let db = dir.join("knowledge.sqlite");
     let mut explorer = explorer(&router, &model, &db, "2");
     explorer.wait_for_line("explorer serving", 30).await;
-    wait_for(&router, Role::Explorer).await;
+    router.wait_for_role(Role::Explorer).await;
 
     let mut explore = Proc::spawn(
         "mobileuse",
@@ -193,22 +184,8 @@ async fn exploration_stores_knowledge_that_a_later_task_prompt_contains() {
 
     // A later task: the operator's prompt contains the items, its step record names them.
     let journal = dir.join("journal");
-    let _operator = Proc::spawn(
-        "mobileuse-operator",
-        &[
-            "--connect",
-            &router.endpoint,
-            "--instance",
-            "operator-e2e",
-            "--model-url",
-            &model.base_url(),
-            "--model",
-            "qwen2.5-vl-scripted",
-            "--journal-dir",
-            journal.to_str().unwrap(),
-        ],
-    );
-    wait_for(&router, Role::Operator).await;
+    let _operator = spawn_operator(&router, &model.base_url(), &journal);
+    router.wait_for_role(Role::Operator).await;
     let mut run = Proc::spawn(
         "mobileuse",
         &[
@@ -289,7 +266,7 @@ async fn exploration_stops_at_its_budgets_and_refuses_destructive_actions() {
     let db = dir.join("knowledge.sqlite");
     let mut explorer = explorer(&router, &model, &db, "3");
     explorer.wait_for_line("explorer serving", 30).await;
-    wait_for(&router, Role::Explorer).await;
+    router.wait_for_role(Role::Explorer).await;
     let caller = router.client(Role::Cli, "budget-test").await;
     let pool = WorkerPool::new(&caller, Role::Explorer).await.unwrap();
     let device = DeviceSerial::new(rig.serial.clone()).unwrap();

@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use mobileuse_e2e::script::reply;
-use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router};
 use mobileuse_protocol::{Role, TaskEvent, TaskEventKind};
 use mobileuse_test_support::{Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
@@ -65,21 +65,7 @@ fn note_steps() -> Vec<ScriptEntry> {
 }
 
 fn operator(router: &Router, model: &ScriptedModel, journal: &std::path::Path) -> Proc {
-    Proc::spawn(
-        "mobileuse-operator",
-        &[
-            "--connect",
-            &router.endpoint,
-            "--instance",
-            "operator-e2e",
-            "--model-url",
-            &model.base_url(),
-            "--model",
-            "qwen2.5-vl-scripted",
-            "--journal-dir",
-            journal.to_str().unwrap(),
-        ],
-    )
+    spawn_operator(router, &model.base_url(), journal)
 }
 
 fn run_task(router: &Router, serial: &str) -> Proc {
@@ -114,17 +100,6 @@ fn groceries_notes(state: &serde_json::Value) -> Vec<serde_json::Value> {
         .collect()
 }
 
-async fn wait_for_operator(router: &Router) {
-    let caller = router.client(Role::Cli, "probe").await;
-    let pool = mobileuse_protocol::WorkerPool::new(&caller, Role::Operator)
-        .await
-        .unwrap();
-    assert!(
-        pool.wait_for(1, Duration::from_secs(30)).await,
-        "operator alive"
-    );
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn creates_the_note_and_the_phone_holds_it() {
     let router = Router::start().await;
@@ -134,7 +109,7 @@ async fn creates_the_note_and_the_phone_holds_it() {
         .unwrap();
     let journal = journal_dir("note");
     let _operator = operator(&router, &model, &journal);
-    wait_for_operator(&router).await;
+    router.wait_for_role(Role::Operator).await;
 
     let mut run = run_task(&router, &rig.serial);
     let status = within(180, "the task", run.child.wait()).await.unwrap();
@@ -181,7 +156,7 @@ async fn garbage_from_the_model_is_asked_again_and_never_executed() {
         .unwrap();
     let journal = journal_dir("garbage");
     let _operator = operator(&router, &model, &journal);
-    wait_for_operator(&router).await;
+    router.wait_for_role(Role::Operator).await;
 
     let mut run = run_task(&router, &rig.serial);
     let status = within(180, "the task", run.child.wait()).await.unwrap();
@@ -215,7 +190,7 @@ async fn an_operator_killed_mid_action_resumes_without_acting_twice() {
         .unwrap();
     let journal = journal_dir("resume");
     let mut first = operator(&router, &model, &journal);
-    wait_for_operator(&router).await;
+    router.wait_for_role(Role::Operator).await;
 
     let watcher = router.client(Role::Cli, "watcher").await;
     let events = watcher
