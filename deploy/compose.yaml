@@ -8,6 +8,13 @@
 # `adb start-server` after plugging the phone in); or run the bridge on a Raspberry Pi next
 # to the phone instead and leave this service out (`--scale device-bridge=0`).
 # Instance names default to the container's hostname, so scaled services never collide.
+#
+# This file runs the bus WITHOUT authentication (the router says so with a warning on every
+# start): anyone who reaches port 7447 can drive the phone. For anything but a machine of
+# your own, add the secure profile (TLS, one identity per service, the access-control list):
+#
+#   mobileuse secure init deploy/secure --router-host router --router-host 127.0.0.1
+#   docker compose -f deploy/compose.yaml -f deploy/compose.secure.yaml up --build
 name: mobileuse
 
 x-role: &role
@@ -35,7 +42,7 @@ services:
   router:
     <<: *role
     depends_on: []
-    command: ["mobileuse", "router", "--router-listen", "tcp/0.0.0.0:7447"]
+    command: ["mobileuse", "router", "--router-listen", "tcp/0.0.0.0:7447", "--insecure"]
     ports: ["7447:7447"]
 
   device-bridge:

@@ -5,7 +5,9 @@
 //! - `devices`, `act`, `screenshot`: the phones the bridges serve, one action by hand, one
 //!   frame to a file ([`devices`], [`act`], [`screenshot`]);
 //! - `explore`: one exploration of an app, and what it learned ([`explore`]);
-//! - `knowledge`: list, search, import and export the knowledge store ([`knowledge`]).
+//! - `knowledge`: list, search, import and export the knowledge store ([`knowledge`]);
+//! - `secure`: the secure profile's certificates, passwords and access-control list
+//!   ([`secure`]).
 
 pub mod act;
 pub mod devices;
@@ -14,9 +16,11 @@ pub mod knowledge;
 pub mod monitor;
 pub mod run;
 pub mod screenshot;
+pub mod secure;
 pub mod up;
 
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use mobileuse_protocol::{Bus, Role};
@@ -29,6 +33,9 @@ use mobileuse_runtime::CommonArgs;
 pub struct Cli {
     #[command(flatten)]
     pub common: CommonArgs,
+    /// Seconds a command waits for the router before it says how to start one.
+    #[arg(long = "wait", global = true, default_value_t = 10, env = "MOBILEUSE_WAIT_S")]
+    pub wait_s: u64,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -53,6 +60,8 @@ pub enum Command {
     Explore(explore::ExploreArgs),
     /// List, search, import or export the knowledge store.
     Knowledge(knowledge::KnowledgeArgs),
+    /// Make and manage the secure profile: certificates, passwords, the router's ACL.
+    Secure(secure::SecureArgs),
 }
 
 pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -62,27 +71,27 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let shutdown = Shutdown::new();
+    let wait = Duration::from_secs(cli.wait_s);
     match cli.command {
         Command::Monitor(args) => {
-            let bus = tokio::select! {
-                bus = Bus::open(&common.bus, Role::Cli, common.instance.clone()) => bus?,
-                () = shutdown.wait() => return Ok(ExitCode::SUCCESS),
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
             };
             monitor::run(&bus, args, shutdown).await?;
         }
+        Command::Secure(args) => secure::run(args)?,
         Command::Up(args) => up::run(&common, args, shutdown).await?,
-        Command::Run(args) => return run::run(&common, args, shutdown).await,
+        Command::Run(args) => return run::run(&common, args, wait, shutdown).await,
         Command::Router(args) => up::router(&common, args, shutdown).await?,
         Command::Devices(args) => {
-            let bus = open(&common, &shutdown).await?;
-            let Some(bus) = bus else {
-                return Ok(ExitCode::SUCCESS);
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
             };
             devices::run(&bus, args).await?;
         }
         Command::Act(args) => {
-            let Some(bus) = open(&common, &shutdown).await? else {
-                return Ok(ExitCode::SUCCESS);
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
             };
             let outcome = act::run(&bus, args).await?;
             if outcome.status != mobileuse_protocol::ActionStatus::Executed {
@@ -90,22 +99,22 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
         }
         Command::Screenshot(args) => {
-            let Some(bus) = open(&common, &shutdown).await? else {
-                return Ok(ExitCode::SUCCESS);
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
             };
             screenshot::run(&bus, args).await?;
         }
         Command::Explore(args) => {
-            let Some(bus) = open(&common, &shutdown).await? else {
-                return Ok(ExitCode::SUCCESS);
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
             };
             explore::run(&bus, args).await?;
         }
         Command::Knowledge(args) => {
             let bus = match args.needs_bus() {
-                true => match open(&common, &shutdown).await? {
+                true => match open(&common, wait, &shutdown).await? {
                     Some(bus) => Some(bus),
-                    None => return Ok(ExitCode::SUCCESS),
+                    None => return Ok(interrupted()),
                 },
                 false => None,
             };
@@ -115,13 +124,20 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Opens the bus as the CLI; `None` when shutdown came first.
-async fn open(
+/// The exit code of a command stopped by Ctrl-C or SIGTERM before it was done.
+pub fn interrupted() -> ExitCode {
+    ExitCode::from(130)
+}
+
+/// Opens the bus as the CLI, waiting at most `wait` for the router; `None` when shutdown
+/// came first.
+pub async fn open(
     common: &mobileuse_runtime::Common,
+    wait: Duration,
     shutdown: &Shutdown,
 ) -> anyhow::Result<Option<Bus>> {
     tokio::select! {
-        bus = Bus::open(&common.bus, Role::Cli, common.instance.clone()) => Ok(Some(bus?)),
+        bus = Bus::open_within(&common.bus, Role::Cli, common.instance.clone(), Some(wait)) => Ok(Some(bus?)),
         () = shutdown.wait() => Ok(None),
     }
 }

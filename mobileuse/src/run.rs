@@ -66,11 +66,15 @@ impl RunArgs {
     }
 }
 
-pub async fn run(common: &Common, args: RunArgs, shutdown: Shutdown) -> anyhow::Result<ExitCode> {
+pub async fn run(
+    common: &Common,
+    args: RunArgs,
+    wait: Duration,
+    shutdown: Shutdown,
+) -> anyhow::Result<ExitCode> {
     if !args.sim {
-        let bus = tokio::select! {
-            bus = Bus::open(&common.bus, Role::Cli, common.instance.clone()) => bus?,
-            () = shutdown.wait() => return Ok(ExitCode::FAILURE),
+        let Some(bus) = crate::open(common, wait, &shutdown).await? else {
+            return Ok(crate::interrupted());
         };
         return submit_and_follow(&bus, &args, &shutdown).await;
     }
@@ -89,6 +93,8 @@ pub async fn run(common: &Common, args: RunArgs, shutdown: Shutdown) -> anyhow::
         router_listen: Some(format!("tcp/127.0.0.1:{}", free_port()?)),
         bin_dir: None,
         grace_s: 5,
+        exposure: up::Exposure::default(),
+        join_timeout_s: 60,
     };
     let mut stack =
         Stack::start(common, &up_args, &["--adb-connect".into(), serial.clone()]).await?;

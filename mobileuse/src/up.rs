@@ -15,6 +15,8 @@ use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 use tracing::{error, info, warn};
 
+use crate::secure;
+
 #[derive(Debug, clap::Args)]
 pub struct UpArgs {
     /// Where the router listens (children connect here) [default: tcp/127.0.0.1:7447].
@@ -26,44 +28,104 @@ pub struct UpArgs {
     /// Seconds a child gets to stop after SIGTERM before it is killed.
     #[arg(long, default_value_t = 5)]
     pub grace_s: u64,
+    #[command(flatten)]
+    pub exposure: Exposure,
+    /// Seconds to wait for every role to join the bus before giving up.
+    #[arg(long, default_value_t = 60)]
+    pub join_timeout_s: u64,
+}
+
+/// How a router may be reached: loopback needs nothing; anything beyond needs the secure
+/// profile or an explicit `--insecure`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct Exposure {
+    /// Run the secure profile from this deployment directory (`mobileuse secure init DIR`):
+    /// TLS with client certificates, passwords and the access-control list; every child of
+    /// `up` gets its own identity.
+    #[arg(long, env = "MOBILEUSE_SECURE_DIR")]
+    pub secure: Option<PathBuf>,
+    /// Listen beyond loopback with no authentication: anyone who reaches the port can drive
+    /// every phone. Logged as a warning on every start.
+    #[arg(long, conflicts_with = "secure")]
+    pub insecure: bool,
+}
+
+impl Exposure {
+    /// The endpoint to listen on (`default_plain` without the secure profile), checked.
+    fn listen(&self, given: Option<String>, default_plain: &str, default_port_host: &str) -> anyhow::Result<String> {
+        let listen = match (&self.secure, given) {
+            (_, Some(listen)) => listen,
+            (Some(dir), None) => {
+                let deployment = mobileuse_protocol::secure::Deployment::load(dir)?;
+                mobileuse_protocol::secure::tls_endpoint(default_port_host, deployment.port)
+            }
+            (None, None) => default_plain.to_owned(),
+        };
+        if self.secure.is_none() && !secure::is_loopback(&listen) {
+            if !self.insecure {
+                bail!(
+                    "refusing to listen on {listen} without authentication: anyone who reaches \
+                     it could drive your phones. Use the secure profile (`mobileuse secure init \
+                     DIR`, then --secure DIR), listen on 127.0.0.1, or pass --insecure if this \
+                     network is yours alone"
+                );
+            }
+            warn!(
+                %listen,
+                "INSECURE: listening beyond loopback with no authentication; anyone who reaches \
+                 this port can drive every phone on this bus"
+            );
+        }
+        Ok(listen)
+    }
 }
 
 #[derive(Debug, clap::Args)]
 pub struct RouterArgs {
-    /// Where the router listens [default: tcp/0.0.0.0:7447].
+    /// Where the router listens [default: tcp/127.0.0.1:7447; tls/0.0.0.0:PORT with --secure].
     #[arg(long = "router-listen")]
     pub router_listen: Option<String>,
+    #[command(flatten)]
+    pub exposure: Exposure,
 }
 
 /// Runs a Zenoh router until shutdown.
 pub async fn router(common: &Common, args: RouterArgs, shutdown: Shutdown) -> anyhow::Result<()> {
-    let listen = args
+    let given = args
         .router_listen
-        .or_else(|| common.bus.listen.first().cloned())
-        .unwrap_or_else(|| "tcp/0.0.0.0:7447".to_owned());
-    let router = open_router(common, &listen).await?;
+        .or_else(|| common.bus.listen.first().cloned());
+    let listen = args
+        .exposure
+        .listen(given, mobileuse_protocol::bus::DEFAULT_ROUTER, "0.0.0.0")?;
+    let router = open_router(common, &listen, args.exposure.secure.as_deref()).await?;
     shutdown.wait().await;
     let _ = tokio::time::timeout(Duration::from_secs(1), router.session().close()).await;
     Ok(())
 }
 
-async fn open_router(common: &Common, listen: &str) -> anyhow::Result<Bus> {
+async fn open_router(common: &Common, listen: &str, secure: Option<&Path>) -> anyhow::Result<Bus> {
     let config = BusConfig {
         mode: Mode::Router,
         connect: Vec::new(),
         listen: vec![listen.to_owned()],
+        identity: None,
+        secure_router: secure.map(Path::to_owned),
         ..common.bus.clone()
     };
     let router = Bus::open(&config, Role::Cli, common.instance.clone())
         .await
         .with_context(|| format!("cannot start the router on {listen}; is the port taken?"))?;
-    info!(%listen, "router up");
+    match secure {
+        Some(dir) => info!(%listen, deployment = %dir.display(), "secure router up (TLS, client certificates, access control)"),
+        None => info!(%listen, "router up"),
+    }
     Ok(router)
 }
 
 /// One child of the stack: a display name, the binary, extra arguments.
 struct ChildSpec {
     name: &'static str,
+    role: Role,
     binary: &'static str,
     args: &'static [&'static str],
 }
@@ -71,36 +133,43 @@ struct ChildSpec {
 const STACK: &[ChildSpec] = &[
     ChildSpec {
         name: "device-bridge",
+        role: Role::DeviceBridge,
         binary: "mobileuse-device-bridge",
         args: &[],
     },
     ChildSpec {
         name: "operator",
+        role: Role::Operator,
         binary: "mobileuse-operator",
         args: &[],
     },
     ChildSpec {
         name: "action-reflector",
+        role: Role::ActionReflector,
         binary: "mobileuse-reflector",
         args: &["--role", "action"],
     },
     ChildSpec {
         name: "trajectory-reflector",
+        role: Role::TrajectoryReflector,
         binary: "mobileuse-reflector",
         args: &["--role", "trajectory"],
     },
     ChildSpec {
         name: "global-reflector",
+        role: Role::GlobalReflector,
         binary: "mobileuse-reflector",
         args: &["--role", "global"],
     },
     ChildSpec {
         name: "progressor",
+        role: Role::Progressor,
         binary: "mobileuse-progressor",
         args: &[],
     },
     ChildSpec {
         name: "explorer",
+        role: Role::Explorer,
         binary: "mobileuse-explorer",
         args: &[],
     },
@@ -109,7 +178,15 @@ const STACK: &[ChildSpec] = &[
 pub async fn run(common: &Common, args: UpArgs, shutdown: Shutdown) -> anyhow::Result<()> {
     let grace = Duration::from_secs(args.grace_s);
     let mut stack = Stack::start(common, &args, &[]).await?;
-    info!(children = stack.children.len(), "stack up; Ctrl-C to stop");
+    let joined = tokio::select! {
+        joined = stack.wait_joined(Duration::from_secs(args.join_timeout_s)) => joined,
+        () = shutdown.wait() => Ok(()),
+    };
+    if let Err(e) = joined {
+        stack.stop(grace).await;
+        return Err(e);
+    }
+    info!(children = stack.children.len(), "stack up; every role joined the bus; Ctrl-C to stop");
     stack.wait(&shutdown).await;
     stack.stop(grace).await;
     info!("stack stopped");
@@ -132,11 +209,13 @@ impl Stack {
         args: &UpArgs,
         bridge_args: &[String],
     ) -> anyhow::Result<Stack> {
-        let listen = args
+        let given = args
             .router_listen
             .clone()
-            .or_else(|| common.bus.listen.first().cloned())
-            .unwrap_or_else(|| mobileuse_protocol::bus::DEFAULT_ROUTER.to_owned());
+            .or_else(|| common.bus.listen.first().cloned());
+        let listen =
+            args.exposure
+                .listen(given, mobileuse_protocol::bus::DEFAULT_ROUTER, "127.0.0.1")?;
         let bin_dir = match &args.bin_dir {
             Some(dir) => dir.clone(),
             None => sibling_dir()?,
@@ -151,8 +230,9 @@ impl Stack {
                 );
             }
         }
-        let router = open_router(common, &listen).await?;
-        let connect = listen.replace("0.0.0.0", "127.0.0.1");
+        let secure = args.exposure.secure.clone();
+        let router = open_router(common, &listen, secure.as_deref()).await?;
+        let connect = secure::local_endpoint(&listen);
         let mut stack = Stack {
             router,
             connect,
@@ -164,7 +244,15 @@ impl Stack {
             } else {
                 &[]
             };
-            match spawn(&bin_dir, spec, extra, &stack.connect, &common.bus.root) {
+            let child = ChildBus {
+                connect: &stack.connect,
+                root: &common.bus.root,
+                identity: secure
+                    .as_deref()
+                    .map(|dir| mobileuse_protocol::secure::identity_dir(dir, spec.name).dir),
+                config: common.file.path.as_deref(),
+            };
+            match spawn(&bin_dir, spec, extra, &child) {
                 Ok(child) => stack.children.push((spec.name, child)),
                 Err(e) => {
                     error!("{e:#}");
@@ -174,6 +262,41 @@ impl Stack {
             }
         }
         Ok(stack)
+    }
+
+    /// Waits until every child has declared its liveliness token, or says which did not.
+    pub async fn wait_joined(&self, timeout: Duration) -> anyhow::Result<()> {
+        let keys = self.router.keys().clone();
+        let expected: Vec<(&'static str, String)> = STACK
+            .iter()
+            .map(|spec| {
+                let instance = mobileuse_protocol::InstanceId::new(format!("{}-1", spec.name))
+                    .map(|i| keys.alive(spec.role, &i))
+                    .unwrap_or_default();
+                (spec.name, instance)
+            })
+            .collect();
+        let deadline = tokio::time::Instant::now() + timeout;
+        loop {
+            let alive = self.router.alive_keys(&keys.alive_all()).await?;
+            let missing: Vec<&str> = expected
+                .iter()
+                .filter(|(_, key)| !alive.contains(key))
+                .map(|(name, _)| *name)
+                .collect();
+            if missing.is_empty() {
+                return Ok(());
+            }
+            if tokio::time::Instant::now() >= deadline {
+                bail!(
+                    "these roles did not join the bus within {} s: {}; read their log lines \
+                     above (a refused identity says `authentication failed`)",
+                    timeout.as_secs(),
+                    missing.join(", ")
+                );
+            }
+            tokio::time::sleep(Duration::from_millis(250)).await;
+        }
     }
 
     /// The router's session, for clients inside this process.
@@ -215,19 +338,35 @@ pub fn sibling_dir() -> anyhow::Result<PathBuf> {
         .to_owned())
 }
 
+/// How a child joins the stack's bus.
+struct ChildBus<'a> {
+    connect: &'a str,
+    root: &'a str,
+    /// Its own identity directory (secure profile).
+    identity: Option<PathBuf>,
+    /// The `--config` file given to `up`, passed on.
+    config: Option<&'a Path>,
+}
+
 fn spawn(
     bin_dir: &Path,
     spec: &ChildSpec,
     extra: &[String],
-    connect: &str,
-    root: &str,
+    bus: &ChildBus<'_>,
 ) -> anyhow::Result<Child> {
     let mut command = Command::new(bin_dir.join(spec.binary));
     command
         .args(spec.args)
         .args(extra)
-        .args(["--mode", "client", "--connect", connect, "--bus-root", root])
-        .args(["--instance", &format!("{}-1", spec.name)])
+        .args(["--mode", "client", "--connect", bus.connect, "--bus-root", bus.root])
+        .args(["--instance", &format!("{}-1", spec.name)]);
+    if let Some(identity) = &bus.identity {
+        command.arg("--identity").arg(identity);
+    }
+    if let Some(config) = bus.config {
+        command.arg("--config").arg(config);
+    }
+    command
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

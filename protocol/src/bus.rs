@@ -20,6 +20,7 @@ use crate::ids::InstanceId;
 use crate::keys::{BadRoot, Keys};
 use crate::messages::{ErrorCode, Message, ServiceError};
 use crate::role::Role;
+use crate::secure;
 
 /// The Zenoh mode of a process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -65,6 +66,10 @@ pub struct BusArgs {
     /// Find peers and routers by UDP multicast (off unless asked).
     #[arg(long, env = "MOBILEUSE_MULTICAST_SCOUTING")]
     pub multicast_scouting: Option<bool>,
+    /// This process's identity for the secure profile: a directory made by `mobileuse secure
+    /// init` (DIR/identities/NAME). Sets mutual TLS, user and password, and the router to dial.
+    #[arg(long, env = "MOBILEUSE_IDENTITY")]
+    pub identity: Option<PathBuf>,
 }
 
 /// The `[bus]` table of a TOML configuration file.
@@ -77,6 +82,7 @@ pub struct BusFile {
     pub zenoh_config: Option<PathBuf>,
     pub bus_root: Option<String>,
     pub multicast_scouting: Option<bool>,
+    pub identity: Option<PathBuf>,
 }
 
 /// The resolved bus settings of a process.
@@ -88,6 +94,11 @@ pub struct BusConfig {
     pub zenoh_config: Option<PathBuf>,
     pub root: String,
     pub multicast_scouting: bool,
+    /// The identity directory (secure profile), if any.
+    pub identity: Option<PathBuf>,
+    /// For a router: the deployment directory whose TLS, passwords and access-control list it
+    /// enforces (`mobileuse router --secure DIR`). Not a flag of its own.
+    pub secure_router: Option<PathBuf>,
 }
 
 impl Default for BusConfig {
@@ -101,17 +112,29 @@ impl BusArgs {
     pub fn resolve(&self, file: Option<&BusFile>) -> BusConfig {
         let file = file.cloned().unwrap_or_default();
         let mode = self.mode.or(file.mode).unwrap_or(Mode::Client);
+        let identity = self.identity.clone().or(file.identity);
+        // An unreadable identity is reported when the bus opens, with what to do.
+        let identity_file = identity
+            .as_ref()
+            .and_then(|dir| secure::IdentityDir::new(dir).load().ok());
         let listen = if self.listen.is_empty() {
             file.listen.unwrap_or_default()
         } else {
             self.listen.clone()
         };
+        let root = self
+            .bus_root
+            .clone()
+            .or(file.bus_root.clone())
+            .unwrap_or_else(|| crate::keys::DEFAULT_ROOT.to_owned());
         let connect = if !self.connect.is_empty() {
             self.connect.clone()
         } else if let Some(connect) = file.connect {
             connect
         } else if mode == Mode::Router {
             Vec::new()
+        } else if let Some(identity) = &identity_file {
+            identity.connect.clone()
         } else {
             vec![DEFAULT_ROUTER.to_owned()]
         };
@@ -120,15 +143,17 @@ impl BusArgs {
             connect,
             listen,
             zenoh_config: self.zenoh_config.clone().or(file.zenoh_config),
-            root: self
-                .bus_root
-                .clone()
-                .or(file.bus_root)
-                .unwrap_or_else(|| crate::keys::DEFAULT_ROOT.to_owned()),
             multicast_scouting: self
                 .multicast_scouting
                 .or(file.multicast_scouting)
                 .unwrap_or(false),
+            root: identity_file
+                .as_ref()
+                .filter(|_| self.bus_root.is_none() && file.bus_root.is_none())
+                .map(|i| i.bus_root.clone())
+                .unwrap_or(root),
+            identity,
+            secure_router: None,
         }
     }
 }
@@ -142,6 +167,12 @@ pub enum BusError {
     Root(#[from] BadRoot),
     #[error("zenoh: {0}")]
     Zenoh(String),
+    #[error("authentication failed: {0}")]
+    Auth(String),
+    #[error("{0}")]
+    Unreachable(String),
+    #[error(transparent)]
+    Secure(#[from] secure::SecureError),
     #[error(transparent)]
     Encode(#[from] codec::EncodeError),
 }
@@ -187,8 +218,68 @@ impl BusConfig {
             "scouting/multicast/enabled",
             self.multicast_scouting.to_string(),
         )?;
+        if let Some(dir) = &self.identity {
+            let dir = secure::IdentityDir::new(dir);
+            let identity = dir.load()?;
+            secure::apply(&mut config, &secure::identity_settings(&dir, &identity)?)?;
+        }
+        if let Some(dir) = &self.secure_router {
+            secure::apply(&mut config, &secure::router_settings(dir, &self.listen)?)?;
+        }
         Ok(config)
     }
+}
+
+/// Whether any `tcp/` or `tls/` endpoint accepts a TCP connection (a router is there).
+async fn any_reachable(endpoints: &[String]) -> bool {
+    for endpoint in endpoints {
+        let Some(address) = endpoint
+            .strip_prefix("tcp/")
+            .or_else(|| endpoint.strip_prefix("tls/"))
+        else {
+            continue;
+        };
+        let address = address.split(['#', '?']).next().unwrap_or(address);
+        let connect = tokio::net::TcpStream::connect(address.to_owned());
+        if let Ok(Ok(_)) = tokio::time::timeout(Duration::from_secs(1), connect).await {
+            return true;
+        }
+    }
+    false
+}
+
+/// What to tell a process whose router is up but refuses its session.
+fn refusal_advice(config: &BusConfig) -> String {
+    let at = config.connect.join(", ");
+    let Some(dir) = &config.identity else {
+        return format!(
+            "the router at {at} is up but refused this process, which has no credentials; \
+             it runs the secure profile: pass --identity DIR/identities/NAME (or set \
+             MOBILEUSE_IDENTITY) with a directory made by `mobileuse secure init`"
+        );
+    };
+    let identity = secure::IdentityDir::new(dir).load();
+    let name = identity
+        .as_ref()
+        .map(|i| i.name.clone())
+        .unwrap_or_else(|_| dir.display().to_string());
+    if let Ok(identity) = &identity {
+        let now_s = codec::now_ms() / 1000;
+        if identity.not_after_s <= now_s {
+            return format!(
+                "the router at {at} refused identity {name}: its certificate expired {} s \
+                 ago; make a new one with `mobileuse secure rotate DIR {name}`",
+                now_s - identity.not_after_s
+            );
+        }
+    }
+    format!(
+        "the router at {at} is up but refused identity {name} ({}); check that the identity \
+         was made by the same `mobileuse secure init` as the router (same CA), that its \
+         password matches the router's passwords.txt, and that the router's host name is one \
+         its certificate names",
+        dir.display()
+    )
 }
 
 /// An open bus: a Zenoh session, the keys of this installation, and who we are.
@@ -210,17 +301,32 @@ impl std::fmt::Debug for Bus {
 
 impl Bus {
     /// Opens the bus. A peer or client retries with backoff until the router answers (race
-    /// it against a shutdown signal: it does not give up on its own); a router fails at once
-    /// when it cannot listen.
+    /// it against a shutdown signal: it does not give up on its own, except when the router
+    /// refuses it, see [`Bus::open_within`]); a router fails at once when it cannot listen.
     pub async fn open(
         config: &BusConfig,
         role: Role,
         instance: InstanceId,
     ) -> Result<Bus, BusError> {
+        Bus::open_within(config, role, instance, None).await
+    }
+
+    /// Like [`Bus::open`], giving up after `wait` (command-line tools) with an error that says
+    /// how to start a router. A router that is reachable but refuses the session twice in a
+    /// row (missing or wrong credentials, a certificate from another CA or an expired one) is
+    /// [`BusError::Auth`] at once, whatever `wait` is: retrying would not help.
+    pub async fn open_within(
+        config: &BusConfig,
+        role: Role,
+        instance: InstanceId,
+        wait: Option<Duration>,
+    ) -> Result<Bus, BusError> {
         let keys = Keys::new(&config.root)?;
         let zconfig = config.zenoh_config()?;
+        let started = Instant::now();
         let mut delay = Duration::from_millis(100);
         let mut attempt = 0u32;
+        let mut refused = 0u32;
         let session = loop {
             attempt += 1;
             match zenoh::open(zconfig.clone()).await {
@@ -233,6 +339,27 @@ impl Bus {
                     )))
                 }
                 Err(e) => {
+                    if any_reachable(&config.connect).await {
+                        refused += 1;
+                        if refused >= 2 {
+                            return Err(BusError::Auth(refusal_advice(config)));
+                        }
+                        tokio::time::sleep(Duration::from_millis(200)).await;
+                        continue;
+                    }
+                    refused = 0;
+                    if let Some(wait) = wait {
+                        if started.elapsed() >= wait {
+                            return Err(BusError::Unreachable(format!(
+                                "no Zenoh router answered at {} within {} s; start one \
+                                 (`mobileuse up` for a whole local stack, `mobileuse router`, \
+                                 or `docker compose -f deploy/compose.yaml up router`) or point \
+                                 --connect at the one you run",
+                                config.connect.join(", "),
+                                wait.as_secs()
+                            )));
+                        }
+                    }
                     if attempt == 1 || attempt.is_multiple_of(10) {
                         warn!(
                             connect = ?config.connect,
@@ -327,6 +454,24 @@ impl Bus {
             .declare_token(key.to_owned())
             .await
             .map_err(zerr)
+    }
+
+    /// The liveliness tokens alive now under `key` (e.g. `alive/**`).
+    pub async fn alive_keys(&self, key: &str) -> Result<Vec<String>, BusError> {
+        let replies = self
+            .session
+            .liveliness()
+            .get(key.to_owned())
+            .timeout(Duration::from_secs(2))
+            .await
+            .map_err(zerr)?;
+        let mut keys = Vec::new();
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result() {
+                keys.push(sample.key_expr().as_str().to_owned());
+            }
+        }
+        Ok(keys)
     }
 
     /// Sends `request` to whoever serves `key` and waits at most `timeout` for the reply.
@@ -529,7 +674,7 @@ impl<T: Message> Subscription<T> {
 pub enum QueryError {
     #[error("no reply on {key} within {timeout_ms} ms; the service may be overloaded or stuck")]
     Timeout { key: String, timeout_ms: u64 },
-    #[error("nothing serves {key}; is that process running and connected to the same router?")]
+    #[error("nothing serves {key}; is that process running and connected to the same router? (On the secure profile the router also drops queries this identity may not send: `mobileuse secure acl` lists who may query what.)")]
     NoService { key: String },
     #[error("service error: {0}")]
     Service(ServiceError),

@@ -149,7 +149,8 @@ impl Keys {
 
     /// `{root}/device/{serial}/act` — queryable by the bridge: an [`crate::ActionRequest`]
     /// gets an [`crate::ActionOutcome`]. The most sensitive key of the system: whoever may
-    /// query it can tap anywhere on the phone; the router's ACL restricts it to the operator.
+    /// query it can tap anywhere on the phone. On the secure profile the router's ACL
+    /// ([`crate::acl`]) lets only the operator, admin and explorer identities query it.
     pub fn act(&self, device: &DeviceSerial) -> String {
         format!("{}/device/{}/act", self.root, device.key_chunk())
     }
@@ -195,6 +196,41 @@ impl Keys {
     /// [`crate::KnowledgeQuery`] gets a [`crate::KnowledgeReply`].
     pub fn knowledge_query(&self) -> String {
         format!("{}/knowledge/query", self.root)
+    }
+
+    /// `{root}/task/**` — everything about every task (written by the operator only).
+    pub fn all_tasks(&self) -> String {
+        format!("{}/task/**", self.root)
+    }
+
+    /// `{root}/device/**` — every device key (served and published by bridges only).
+    pub fn all_devices(&self) -> String {
+        format!("{}/device/**", self.root)
+    }
+
+    /// `{root}/device/*/act` — every device's act queryable.
+    pub fn all_act(&self) -> String {
+        format!("{}/device/*/act", self.root)
+    }
+
+    /// `{root}/device/*/capture` — every device's capture queryable.
+    pub fn all_capture(&self) -> String {
+        format!("{}/device/*/capture", self.root)
+    }
+
+    /// `{root}/device/*/frame/*` — every frame of every device.
+    pub fn all_frames(&self) -> String {
+        format!("{}/device/*/frame/*", self.root)
+    }
+
+    /// `{root}/svc/{role}/**` — every instance's service keys of one role.
+    pub fn all_services(&self, role: Role) -> String {
+        format!("{}/svc/{}/**", self.root, role.as_str())
+    }
+
+    /// `{root}/alive/device/*` — every device's liveliness token.
+    pub fn all_device_alive(&self) -> String {
+        format!("{}/alive/device/*", self.root)
     }
 
     /// Parses `{root}/alive/{role}/{instance}` back into its parts.

@@ -7,9 +7,12 @@
 //! - [`keys`]: one function per key expression.
 //! - [`bus`]: shared bus flags, opening a Zenoh session, typed publish/subscribe/query/serve.
 //! - [`pool`]: worker pools over liveliness, for services that scale out.
+//! - [`acl`]: who may do what on the bus, the table the router's access-control list is
+//!   written from; [`secure`]: the secure profile's files and the Zenoh settings they make.
 //!
 //! Architecture invariant: no other crate names the codec or formats a key expression.
 
+pub mod acl;
 pub mod bus;
 pub mod codec;
 pub mod ids;
@@ -18,6 +21,7 @@ pub mod messages;
 pub mod pool;
 pub mod role;
 pub mod samples;
+pub mod secure;
 
 pub use bus::{
     Bus, BusArgs, BusConfig, BusError, BusEvent, BusFile, Mode, QueryError, Service, Subscription,

@@ -50,6 +50,8 @@ pub fn client_config(endpoint: &str) -> BusConfig {
         zenoh_config: None,
         root: "mobileuse".into(),
         multicast_scouting: false,
+        identity: None,
+        secure_router: None,
     }
 }
 
@@ -146,9 +148,15 @@ impl Proc {
     /// Starts `binary` with `args`; stdout and stderr lines arrive on `lines`, and are echoed
     /// to the test's stderr with the process name so failures can be read.
     pub fn spawn(binary: &str, args: &[&str]) -> Proc {
+        Proc::spawn_with_env(binary, args, &[])
+    }
+
+    /// Like [`Proc::spawn`], with these environment variables set for the child.
+    pub fn spawn_with_env(binary: &str, args: &[&str], env: &[(&str, &str)]) -> Proc {
         let mut command = Command::new(bin(binary));
         command
             .args(args)
+            .envs(env.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

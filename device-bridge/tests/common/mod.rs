@@ -99,6 +99,8 @@ pub async fn buses(root: &str) -> (Bus, Bus) {
         zenoh_config: None,
         root: root.to_owned(),
         multicast_scouting: false,
+        identity: None,
+        secure_router: None,
     };
     let client = BusConfig {
         mode: Mode::Client,
@@ -107,6 +109,8 @@ pub async fn buses(root: &str) -> (Bus, Bus) {
         zenoh_config: None,
         root: root.to_owned(),
         multicast_scouting: false,
+        identity: None,
+        secure_router: None,
     };
     let bridge_bus = within(
         "router bus",

@@ -1,0 +1,414 @@
+//! Who may do what on the bus: the one table the router's access-control list is written from.
+//!
+//! Every identity of a secure deployment has a [`IdentityKind`]; [`grants`] says, in terms of
+//! the key functions of [`Keys`], what that kind may publish, subscribe to, query, serve and
+//! declare alive. [`access_control`] turns the table and a list of identities into Zenoh 1.x's
+//! `access_control` configuration (default deny) for the router. Because the rules are built
+//! from the same functions that build the keys, they cannot drift from `keys.rs`.
+//!
+//! Zenoh's ACL checks each message where it crosses the router: `ingress` from the sender's
+//! link, `egress` to the receiver's. So a subscription needs `declare_subscriber` in and `put`
+//! out; a query needs `query` in from the caller and out to the responder, and `reply` the
+//! other way; a queryable or liveliness token needs its declaration allowed.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+
+use crate::keys::Keys;
+use crate::role::Role;
+
+/// The kinds of identity a secure deployment issues certificates for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IdentityKind {
+    Operator,
+    ActionReflector,
+    TrajectoryReflector,
+    GlobalReflector,
+    Progressor,
+    Explorer,
+    DeviceBridge,
+    /// A person at the command line: `mobileuse run`, `act`, `explore`, `devices`, `screenshot`.
+    Admin,
+    /// Read-only: `mobileuse monitor` and dashboards.
+    Monitor,
+}
+
+impl IdentityKind {
+    pub const ALL: [IdentityKind; 9] = [
+        IdentityKind::Operator,
+        IdentityKind::ActionReflector,
+        IdentityKind::TrajectoryReflector,
+        IdentityKind::GlobalReflector,
+        IdentityKind::Progressor,
+        IdentityKind::Explorer,
+        IdentityKind::DeviceBridge,
+        IdentityKind::Admin,
+        IdentityKind::Monitor,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            IdentityKind::Admin => "admin",
+            IdentityKind::Monitor => "monitor",
+            other => other.role().as_str(),
+        }
+    }
+
+    /// The role this identity's processes speak as in their envelopes.
+    pub fn role(self) -> Role {
+        match self {
+            IdentityKind::Operator => Role::Operator,
+            IdentityKind::ActionReflector => Role::ActionReflector,
+            IdentityKind::TrajectoryReflector => Role::TrajectoryReflector,
+            IdentityKind::GlobalReflector => Role::GlobalReflector,
+            IdentityKind::Progressor => Role::Progressor,
+            IdentityKind::Explorer => Role::Explorer,
+            IdentityKind::DeviceBridge => Role::DeviceBridge,
+            IdentityKind::Admin | IdentityKind::Monitor => Role::Cli,
+        }
+    }
+}
+
+impl fmt::Display for IdentityKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown identity kind {0:?}; known: operator, action-reflector, trajectory-reflector, global-reflector, progressor, explorer, device-bridge, admin, monitor")]
+pub struct UnknownIdentityKind(pub String);
+
+impl FromStr for IdentityKind {
+    type Err = UnknownIdentityKind;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        IdentityKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| UnknownIdentityKind(s.to_owned()))
+    }
+}
+
+/// One kind of access to a key expression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Access {
+    /// Put samples.
+    Publish,
+    /// Declare a subscriber and receive samples.
+    Subscribe,
+    /// Send queries and receive their replies.
+    Query,
+    /// Declare a queryable, receive queries and reply.
+    Serve,
+    /// Declare a liveliness token.
+    Alive,
+    /// Watch and query liveliness tokens.
+    WatchAlive,
+}
+
+impl Access {
+    /// The Zenoh ACL `(message, flow)` pairs this access needs at the router.
+    fn zenoh_messages(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            Access::Publish => &[("put", "ingress")],
+            Access::Subscribe => &[("declare_subscriber", "ingress"), ("put", "egress")],
+            Access::Query => &[("query", "ingress"), ("reply", "egress")],
+            Access::Serve => &[
+                ("declare_queryable", "ingress"),
+                ("query", "egress"),
+                ("reply", "ingress"),
+            ],
+            Access::Alive => &[("liveliness_token", "ingress")],
+            Access::WatchAlive => &[
+                ("declare_liveliness_subscriber", "ingress"),
+                ("liveliness_query", "ingress"),
+                ("liveliness_token", "egress"),
+                ("reply", "egress"),
+            ],
+        }
+    }
+
+    fn as_str(self) -> &'static str {
+        match self {
+            Access::Publish => "publish",
+            Access::Subscribe => "subscribe",
+            Access::Query => "query",
+            Access::Serve => "serve",
+            Access::Alive => "alive",
+            Access::WatchAlive => "watch-alive",
+        }
+    }
+}
+
+/// One line of the table: an access to a key expression.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Grant {
+    pub access: Access,
+    pub key: String,
+}
+
+fn grant(access: Access, key: String) -> Grant {
+    Grant { access, key }
+}
+
+/// What an identity of `kind` may do on the bus of `keys`. Everything else is denied.
+pub fn grants(kind: IdentityKind, keys: &Keys) -> Vec<Grant> {
+    use Access::*;
+    let role = kind.role();
+    // Every process may see who is alive and declare its own role's token.
+    let mut out = vec![
+        grant(WatchAlive, keys.alive_all()),
+        grant(Alive, keys.alive_role(role)),
+    ];
+    let drive_phone = || {
+        vec![
+            grant(Query, keys.all_act()),
+            grant(Query, keys.all_capture()),
+            grant(Query, keys.all_frames()),
+            grant(Query, keys.all_device_info()),
+        ]
+    };
+    let serve_own = || grant(Serve, keys.all_services(role));
+    match kind {
+        IdentityKind::Operator => {
+            out.push(grant(Publish, keys.all_tasks()));
+            out.push(serve_own());
+            out.extend(drive_phone());
+            for service in [
+                Role::ActionReflector,
+                Role::TrajectoryReflector,
+                Role::GlobalReflector,
+                Role::Progressor,
+            ] {
+                out.push(grant(Query, keys.all_services(service)));
+            }
+            out.push(grant(Query, keys.knowledge_query()));
+        }
+        IdentityKind::ActionReflector
+        | IdentityKind::TrajectoryReflector
+        | IdentityKind::GlobalReflector
+        | IdentityKind::Progressor => {
+            out.push(serve_own());
+            out.push(grant(Query, keys.all_frames()));
+        }
+        IdentityKind::Explorer => {
+            // Exploration drives the phone itself, behind its own safety check.
+            out.push(serve_own());
+            out.push(grant(Serve, keys.knowledge_query()));
+            out.push(grant(Alive, keys.alive_role(Role::Knowledge)));
+            out.extend(drive_phone());
+        }
+        IdentityKind::DeviceBridge => {
+            out.push(grant(Serve, keys.all_devices()));
+            out.push(grant(Publish, keys.all_device_info()));
+            out.push(grant(Alive, keys.all_device_alive()));
+        }
+        IdentityKind::Admin => {
+            out.push(grant(Subscribe, keys.everything()));
+            out.extend(drive_phone());
+            out.push(grant(Query, keys.all_services(Role::Operator)));
+            out.push(grant(Query, keys.all_services(Role::Explorer)));
+            out.push(grant(Query, keys.knowledge_query()));
+        }
+        IdentityKind::Monitor => {
+            out.push(grant(Subscribe, keys.everything()));
+        }
+    }
+    out
+}
+
+/// One identity of a deployment: its name (certificate common name and user name) and kind.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct IdentityEntry {
+    pub name: String,
+    pub kind: IdentityKind,
+}
+
+/// Zenoh's `access_control` configuration for the router: default deny, and for every kind
+/// present in `identities` one subject (its identities' common names, each with the same user
+/// name) and one rule per grant.
+pub fn access_control(keys: &Keys, identities: &[IdentityEntry]) -> Value {
+    let mut rules = Vec::new();
+    let mut subjects = Vec::new();
+    let mut policies = Vec::new();
+    for kind in IdentityKind::ALL {
+        let names: Vec<&str> = identities
+            .iter()
+            .filter(|i| i.kind == kind)
+            .map(|i| i.name.as_str())
+            .collect();
+        if names.is_empty() {
+            continue;
+        }
+        // One subject per identity: within a subject Zenoh matches every combination of
+        // its lists, so a common name must go with its own user name only.
+        let subject_ids: Vec<String> = names
+            .iter()
+            .map(|name| {
+                let id = format!("id-{name}");
+                subjects.push(json!({
+                    "id": id,
+                    "cert_common_names": [name],
+                    "usernames": [name],
+                }));
+                id
+            })
+            .collect();
+        let mut rule_ids = Vec::new();
+        for (n, grant) in grants(kind, keys).into_iter().enumerate() {
+            for (m, (message, flow)) in grant.access.zenoh_messages().iter().enumerate() {
+                let id = format!("{kind}-{n}-{}-{m}", grant.access.as_str());
+                rules.push(json!({
+                    "id": id,
+                    "messages": [message],
+                    "flows": [flow],
+                    "permission": "allow",
+                    "key_exprs": [grant.key],
+                }));
+                rule_ids.push(id);
+            }
+        }
+        policies.push(json!({
+            "id": format!("policy-{kind}"),
+            "rules": rule_ids,
+            "subjects": subject_ids,
+        }));
+    }
+    json!({
+        "enabled": true,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    })
+}
+
+/// The table as Markdown rows (`| identity | access | key |`), for ARCHITECTURE.md and
+/// `mobileuse secure acl`.
+pub fn table(keys: &Keys) -> String {
+    let mut out = String::from("| identity | may | key expression |\n|---|---|---|\n");
+    for kind in IdentityKind::ALL {
+        for g in grants(kind, keys) {
+            out.push_str(&format!(
+                "| {kind} | {} | `{}` |\n",
+                g.access.as_str(),
+                g.key
+            ));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn can(kind: IdentityKind, access: Access, key: &str) -> bool {
+        grants(kind, &Keys::default())
+            .iter()
+            .any(|g| g.access == access && key_covers(&g.key, key))
+    }
+
+    /// Whether pattern `pattern` (with `*` and a trailing `**`) covers concrete `key`.
+    fn key_covers(pattern: &str, key: &str) -> bool {
+        let p: Vec<&str> = pattern.split('/').collect();
+        let k: Vec<&str> = key.split('/').collect();
+        for (i, chunk) in p.iter().enumerate() {
+            if *chunk == "**" {
+                return k.len() >= i;
+            }
+            match k.get(i) {
+                Some(c) if *chunk == "*" || chunk == c => {}
+                _ => return false,
+            }
+        }
+        p.len() == k.len()
+    }
+
+    #[test]
+    fn only_the_operator_admin_and_explorer_drive_a_phone() {
+        let act = "mobileuse/device/127.0.0.1:6520/act";
+        for kind in IdentityKind::ALL {
+            let expected = matches!(
+                kind,
+                IdentityKind::Operator | IdentityKind::Admin | IdentityKind::Explorer
+            );
+            assert_eq!(can(kind, Access::Query, act), expected, "{kind}");
+        }
+    }
+
+    #[test]
+    fn only_the_operator_writes_tasks_and_only_bridges_serve_devices() {
+        for kind in IdentityKind::ALL {
+            assert_eq!(
+                can(kind, Access::Publish, "mobileuse/task/t1/event"),
+                kind == IdentityKind::Operator,
+                "{kind}"
+            );
+            assert_eq!(
+                can(kind, Access::Serve, "mobileuse/device/x/act"),
+                kind == IdentityKind::DeviceBridge,
+                "{kind}"
+            );
+            assert_eq!(
+                can(kind, Access::Publish, "mobileuse/device/x/info"),
+                kind == IdentityKind::DeviceBridge,
+                "{kind}"
+            );
+        }
+    }
+
+    #[test]
+    fn monitor_reads_everything_and_writes_nothing() {
+        let g = grants(IdentityKind::Monitor, &Keys::default());
+        assert!(can(IdentityKind::Monitor, Access::Subscribe, "mobileuse/task/t/step/1"));
+        assert!(g
+            .iter()
+            .all(|g| matches!(g.access, Access::Subscribe | Access::WatchAlive | Access::Alive)));
+    }
+
+    #[test]
+    fn services_serve_only_their_own_role() {
+        for kind in IdentityKind::ALL {
+            for role in Role::ALL {
+                let key = format!("mobileuse/svc/{role}/x");
+                let own = kind.role() == role && !matches!(kind, IdentityKind::Admin | IdentityKind::Monitor);
+                assert_eq!(can(kind, Access::Serve, &key), own, "{kind} serving {role}");
+            }
+            for role in Role::ALL {
+                let key = format!("mobileuse/alive/{role}/x");
+                let own = kind.role() == role
+                    || (kind == IdentityKind::Explorer && role == Role::Knowledge);
+                assert_eq!(can(kind, Access::Alive, &key), own, "{kind} alive as {role}");
+            }
+        }
+    }
+
+    #[test]
+    fn access_control_is_default_deny_with_one_subject_per_identity() {
+        let ids = vec![
+            IdentityEntry { name: "operator".into(), kind: IdentityKind::Operator },
+            IdentityEntry { name: "bridge-pi".into(), kind: IdentityKind::DeviceBridge },
+            IdentityEntry { name: "bridge-lab".into(), kind: IdentityKind::DeviceBridge },
+        ];
+        let acl = access_control(&Keys::new("lab").unwrap(), &ids);
+        assert_eq!(acl["default_permission"], "deny");
+        assert_eq!(acl["subjects"].as_array().unwrap().len(), 3);
+        assert_eq!(acl["policies"].as_array().unwrap().len(), 2);
+        let rules = acl["rules"].as_array().unwrap();
+        assert!(rules
+            .iter()
+            .all(|r| r["key_exprs"][0].as_str().unwrap().starts_with("lab/")));
+        let bridge = acl["policies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["id"] == "policy-device-bridge")
+            .unwrap();
+        assert_eq!(bridge["subjects"].as_array().unwrap().len(), 2);
+    }
+}
