@@ -34,7 +34,12 @@ pub struct Cli {
     #[command(flatten)]
     pub common: CommonArgs,
     /// Seconds a command waits for the router before it says how to start one.
-    #[arg(long = "wait", global = true, default_value_t = 10, env = "MOBILEUSE_WAIT_S")]
+    #[arg(
+        long = "wait",
+        global = true,
+        default_value_t = 10,
+        env = "MOBILEUSE_WAIT_S"
+    )]
     pub wait_s: u64,
     #[command(subcommand)]
     pub command: Command,

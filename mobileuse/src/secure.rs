@@ -348,7 +348,11 @@ fn new_password() -> String {
 
 fn write_json5(path: &Path, settings: &[(&'static str, serde_json::Value)]) -> anyhow::Result<()> {
     let doc = serde_json::to_string_pretty(&secure::settings_document(settings))?;
-    write_file(path, format!("// Written by `mobileuse secure`.\n{doc}\n").as_bytes(), 0o600)
+    write_file(
+        path,
+        format!("// Written by `mobileuse secure`.\n{doc}\n").as_bytes(),
+        0o600,
+    )
 }
 
 fn make_dir(path: &Path) -> anyhow::Result<()> {
@@ -415,7 +419,12 @@ mod tests {
         ] {
             assert!(is_loopback(yes), "{yes}");
         }
-        for no in ["tcp/0.0.0.0:7447", "tls/192.168.1.2:7447", "tcp/[::]:7447", "tcp/router:7447"] {
+        for no in [
+            "tcp/0.0.0.0:7447",
+            "tls/192.168.1.2:7447",
+            "tcp/[::]:7447",
+            "tcp/router:7447",
+        ] {
             assert!(!is_loopback(no), "{no}");
         }
     }
@@ -441,7 +450,12 @@ mod tests {
         assert!(init(&dir, &["127.0.0.1".into()], 7447, 30, "mobileuse").is_err());
 
         let before = fs::read_to_string(identity_dir(&dir, "operator").cert()).unwrap();
-        rotate(&dir, "operator", OffsetDateTime::now_utc() + Duration::days(2)).unwrap();
+        rotate(
+            &dir,
+            "operator",
+            OffsetDateTime::now_utc() + Duration::days(2),
+        )
+        .unwrap();
         let after = fs::read_to_string(identity_dir(&dir, "operator").cert()).unwrap();
         assert_ne!(before, after);
         assert!(rotate(&dir, "nobody", OffsetDateTime::now_utc()).is_err());

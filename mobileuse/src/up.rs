@@ -52,7 +52,12 @@ pub struct Exposure {
 
 impl Exposure {
     /// The endpoint to listen on (`default_plain` without the secure profile), checked.
-    fn listen(&self, given: Option<String>, default_plain: &str, default_port_host: &str) -> anyhow::Result<String> {
+    fn listen(
+        &self,
+        given: Option<String>,
+        default_plain: &str,
+        default_port_host: &str,
+    ) -> anyhow::Result<String> {
         let listen = match (&self.secure, given) {
             (_, Some(listen)) => listen,
             (Some(dir), None) => {
@@ -116,7 +121,9 @@ async fn open_router(common: &Common, listen: &str, secure: Option<&Path>) -> an
         .await
         .with_context(|| format!("cannot start the router on {listen}; is the port taken?"))?;
     match secure {
-        Some(dir) => info!(%listen, deployment = %dir.display(), "secure router up (TLS, client certificates, access control)"),
+        Some(dir) => {
+            info!(%listen, deployment = %dir.display(), "secure router up (TLS, client certificates, access control)")
+        }
         None => info!(%listen, "router up"),
     }
     Ok(router)
@@ -186,7 +193,10 @@ pub async fn run(common: &Common, args: UpArgs, shutdown: Shutdown) -> anyhow::R
         stack.stop(grace).await;
         return Err(e);
     }
-    info!(children = stack.children.len(), "stack up; every role joined the bus; Ctrl-C to stop");
+    info!(
+        children = stack.children.len(),
+        "stack up; every role joined the bus; Ctrl-C to stop"
+    );
     stack.wait(&shutdown).await;
     stack.stop(grace).await;
     info!("stack stopped");
@@ -265,7 +275,7 @@ impl Stack {
     }
 
     /// Waits until every child has declared its liveliness token, or says which did not.
-    pub async fn wait_joined(&self, timeout: Duration) -> anyhow::Result<()> {
+    pub async fn wait_joined(&mut self, timeout: Duration) -> anyhow::Result<()> {
         let keys = self.router.keys().clone();
         let expected: Vec<(&'static str, String)> = STACK
             .iter()
@@ -286,6 +296,14 @@ impl Stack {
                 .collect();
             if missing.is_empty() {
                 return Ok(());
+            }
+            for (name, child) in &mut self.children {
+                if let Ok(Some(status)) = child.try_wait() {
+                    bail!(
+                        "{name} exited ({status}) before it joined the bus; its log lines above \
+                         say why"
+                    );
+                }
             }
             if tokio::time::Instant::now() >= deadline {
                 bail!(
@@ -358,7 +376,14 @@ fn spawn(
     command
         .args(spec.args)
         .args(extra)
-        .args(["--mode", "client", "--connect", bus.connect, "--bus-root", bus.root])
+        .args([
+            "--mode",
+            "client",
+            "--connect",
+            bus.connect,
+            "--bus-root",
+            bus.root,
+        ])
         .args(["--instance", &format!("{}-1", spec.name)]);
     if let Some(identity) = &bus.identity {
         command.arg("--identity").arg(identity);

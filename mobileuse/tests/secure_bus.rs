@@ -121,7 +121,13 @@ fn executed(request: ActionRequest) -> ActionOutcome {
 }
 
 /// A device bridge identity serving `device/*/act` that counts what reaches it.
-async fn fake_bridge(dep: &Deployment) -> (Bus, mobileuse_protocol::Service, tokio::sync::mpsc::UnboundedReceiver<String>) {
+async fn fake_bridge(
+    dep: &Deployment,
+) -> (
+    Bus,
+    mobileuse_protocol::Service,
+    tokio::sync::mpsc::UnboundedReceiver<String>,
+) {
     let bridge = dep.client("device-bridge", Role::DeviceBridge).await;
     let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
     let key = bridge
@@ -157,7 +163,10 @@ async fn only_the_operator_and_admin_drive_a_phone() {
         )
         .await;
         assert!(reply.is_ok(), "{name} may act: {reply:?}");
-        assert!(executed.try_recv().is_ok(), "{name}'s act reached the bridge");
+        assert!(
+            executed.try_recv().is_ok(),
+            "{name}'s act reached the bridge"
+        );
     }
     for (name, role) in [
         ("monitor", Role::Cli),
@@ -178,7 +187,11 @@ async fn only_the_operator_and_admin_drive_a_phone() {
         let _ = within(
             15,
             "denied wildcard act",
-            bus.query::<ActionRequest, ActionOutcome>(&wildcard, act_request(), Duration::from_secs(2)),
+            bus.query::<ActionRequest, ActionOutcome>(
+                &wildcard,
+                act_request(),
+                Duration::from_secs(2),
+            ),
         )
         .await;
         tokio::time::sleep(Duration::from_millis(200)).await;
@@ -254,7 +267,10 @@ async fn a_service_serves_only_its_own_role() {
     let real = operator
         .query::<ActionRequest, ActionOutcome>(&own, act_request(), Duration::from_secs(5))
         .await;
-    assert!(real.is_ok(), "the operator reaches the reflector's own key: {real:?}");
+    assert!(
+        real.is_ok(),
+        "the operator reaches the reflector's own key: {real:?}"
+    );
 }
 
 async fn assert_refused(dep: &Deployment, identity: Option<&Path>, what: &str) {
@@ -271,13 +287,21 @@ async fn assert_refused(dep: &Deployment, identity: Option<&Path>, what: &str) {
     let result = within(
         20,
         what,
-        Bus::open_within(&config, Role::Cli, InstanceId::random(), Some(Duration::from_secs(8))),
+        Bus::open_within(
+            &config,
+            Role::Cli,
+            InstanceId::random(),
+            Some(Duration::from_secs(8)),
+        ),
     )
     .await;
     match result {
         Err(BusError::Auth(message)) => {
             let text = BusError::Auth(message).to_string();
-            assert!(text.starts_with("authentication failed: "), "{what}: {text}");
+            assert!(
+                text.starts_with("authentication failed: "),
+                "{what}: {text}"
+            );
             assert!(
                 started.elapsed() < Duration::from_secs(8),
                 "{what}: refused only after the wait"
@@ -345,7 +369,9 @@ async fn a_command_gives_up_after_its_wait_when_no_router_runs() {
     .await;
     let elapsed = started.elapsed();
     match result {
-        Err(BusError::Unreachable(message)) => assert!(message.contains("mobileuse up"), "{message}"),
+        Err(BusError::Unreachable(message)) => {
+            assert!(message.contains("mobileuse up"), "{message}")
+        }
         Err(other) => panic!("expected unreachable, got {other}"),
         Ok(_) => panic!("no router runs"),
     }

@@ -365,10 +365,15 @@ mod tests {
     #[test]
     fn monitor_reads_everything_and_writes_nothing() {
         let g = grants(IdentityKind::Monitor, &Keys::default());
-        assert!(can(IdentityKind::Monitor, Access::Subscribe, "mobileuse/task/t/step/1"));
-        assert!(g
-            .iter()
-            .all(|g| matches!(g.access, Access::Subscribe | Access::WatchAlive | Access::Alive)));
+        assert!(can(
+            IdentityKind::Monitor,
+            Access::Subscribe,
+            "mobileuse/task/t/step/1"
+        ));
+        assert!(g.iter().all(|g| matches!(
+            g.access,
+            Access::Subscribe | Access::WatchAlive | Access::Alive
+        )));
     }
 
     #[test]
@@ -376,14 +381,19 @@ mod tests {
         for kind in IdentityKind::ALL {
             for role in Role::ALL {
                 let key = format!("mobileuse/svc/{role}/x");
-                let own = kind.role() == role && !matches!(kind, IdentityKind::Admin | IdentityKind::Monitor);
+                let own = kind.role() == role
+                    && !matches!(kind, IdentityKind::Admin | IdentityKind::Monitor);
                 assert_eq!(can(kind, Access::Serve, &key), own, "{kind} serving {role}");
             }
             for role in Role::ALL {
                 let key = format!("mobileuse/alive/{role}/x");
                 let own = kind.role() == role
                     || (kind == IdentityKind::Explorer && role == Role::Knowledge);
-                assert_eq!(can(kind, Access::Alive, &key), own, "{kind} alive as {role}");
+                assert_eq!(
+                    can(kind, Access::Alive, &key),
+                    own,
+                    "{kind} alive as {role}"
+                );
             }
         }
     }
@@ -391,9 +401,18 @@ mod tests {
     #[test]
     fn access_control_is_default_deny_with_one_subject_per_identity() {
         let ids = vec![
-            IdentityEntry { name: "operator".into(), kind: IdentityKind::Operator },
-            IdentityEntry { name: "bridge-pi".into(), kind: IdentityKind::DeviceBridge },
-            IdentityEntry { name: "bridge-lab".into(), kind: IdentityKind::DeviceBridge },
+            IdentityEntry {
+                name: "operator".into(),
+                kind: IdentityKind::Operator,
+            },
+            IdentityEntry {
+                name: "bridge-pi".into(),
+                kind: IdentityKind::DeviceBridge,
+            },
+            IdentityEntry {
+                name: "bridge-lab".into(),
+                kind: IdentityKind::DeviceBridge,
+            },
         ];
         let acl = access_control(&Keys::new("lab").unwrap(), &ids);
         assert_eq!(acl["default_permission"], "deny");

@@ -360,10 +360,14 @@ impl Bus {
                             )));
                         }
                     }
-                    if attempt == 1 || attempt.is_multiple_of(10) {
+                    // Zenoh's own error names its source files; keep it for debugging.
+                    debug!(connect = ?config.connect, "zenoh open failed: {e}");
+                    // A command line tool says it once, when it gives up; a role says it now
+                    // and then while it keeps trying.
+                    if wait.is_none() && (attempt == 1 || attempt.is_multiple_of(10)) {
                         warn!(
                             connect = ?config.connect,
-                            "cannot reach the Zenoh router yet ({e}); retrying. Is the router \
+                            "cannot reach the Zenoh router yet; retrying. Is the router \
                              running (`mobileuse up` or `docker compose up router`) and is \
                              --connect right?"
                         );

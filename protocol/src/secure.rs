@@ -190,14 +190,26 @@ pub fn identity_settings(
     identity: &IdentityFile,
 ) -> Result<Vec<(&'static str, serde_json::Value)>, SecureError> {
     Ok(vec![
-        ("transport/link/tls/root_ca_certificate", path_str(&dir.ca())?.into()),
-        ("transport/link/tls/connect_certificate", path_str(&dir.cert())?.into()),
-        ("transport/link/tls/connect_private_key", path_str(&dir.key())?.into()),
+        (
+            "transport/link/tls/root_ca_certificate",
+            path_str(&dir.ca())?.into(),
+        ),
+        (
+            "transport/link/tls/connect_certificate",
+            path_str(&dir.cert())?.into(),
+        ),
+        (
+            "transport/link/tls/connect_private_key",
+            path_str(&dir.key())?.into(),
+        ),
         ("transport/link/tls/enable_mtls", true.into()),
         ("transport/link/tls/verify_name_on_connect", true.into()),
         ("transport/link/tls/close_link_on_expiration", true.into()),
         ("transport/auth/usrpwd/user", identity.name.clone().into()),
-        ("transport/auth/usrpwd/password", identity.password.clone().into()),
+        (
+            "transport/auth/usrpwd/password",
+            identity.password.clone().into(),
+        ),
     ])
 }
 
@@ -236,12 +248,24 @@ pub fn router_settings(
     }
     Ok(vec![
         ("listen/endpoints", serde_json::json!(listen)),
-        ("transport/link/tls/root_ca_certificate", path_str(&files[2])?.into()),
-        ("transport/link/tls/listen_certificate", path_str(&files[0])?.into()),
-        ("transport/link/tls/listen_private_key", path_str(&files[1])?.into()),
+        (
+            "transport/link/tls/root_ca_certificate",
+            path_str(&files[2])?.into(),
+        ),
+        (
+            "transport/link/tls/listen_certificate",
+            path_str(&files[0])?.into(),
+        ),
+        (
+            "transport/link/tls/listen_private_key",
+            path_str(&files[1])?.into(),
+        ),
         ("transport/link/tls/enable_mtls", true.into()),
         ("transport/link/tls/close_link_on_expiration", true.into()),
-        ("transport/auth/usrpwd/dictionary_file", path_str(&files[3])?.into()),
+        (
+            "transport/auth/usrpwd/dictionary_file",
+            path_str(&files[3])?.into(),
+        ),
         (
             "access_control",
             acl::access_control(&keys, &deployment.identities),

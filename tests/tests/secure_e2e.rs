@@ -34,7 +34,12 @@ async fn open_as(dir: &Path, name: &str, role: Role) -> Bus {
     within(
         20,
         "a secure client",
-        Bus::open_within(&config, role, InstanceId::random(), Some(Duration::from_secs(10))),
+        Bus::open_within(
+            &config,
+            role,
+            InstanceId::random(),
+            Some(Duration::from_secs(10)),
+        ),
     )
     .await
     .unwrap_or_else(|e| panic!("{name} opens: {e}"))
@@ -73,8 +78,8 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
     let serial = format!("127.0.0.1:{}", free_port());
     let mut phone = Proc::spawn("simphone", &["--listen", &serial]);
     phone.wait_for_line("listening", 20).await;
-    let script_path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../deploy/examples/groceries-script.json");
+    let script_path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/examples/groceries-script.json");
     let script: Script =
         serde_json::from_str(&std::fs::read_to_string(&script_path).unwrap()).unwrap();
     let model = ScriptedModel::start(script).await.unwrap();
@@ -130,7 +135,10 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
             let info = admin
                 .query::<mobileuse_protocol::Heartbeat, mobileuse_protocol::DeviceInfo>(
                     &admin.keys().device_info(&device),
-                    mobileuse_protocol::Heartbeat { seq: 0, note: "test".into() },
+                    mobileuse_protocol::Heartbeat {
+                        seq: 0,
+                        note: "test".into(),
+                    },
                     Duration::from_secs(2),
                 )
                 .await;
@@ -204,7 +212,10 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
     }
 
     let status = within(180, "the task", run.child.wait()).await.unwrap();
-    assert!(status.success(), "mobileuse run exits 0: the real result, not the forged one");
+    assert!(
+        status.success(),
+        "mobileuse run exits 0: the real result, not the forged one"
+    );
 
     let state = phone_state(&adb, &serial).await;
     let notes: Vec<&serde_json::Value> = state["notes"]
@@ -223,8 +234,14 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
     {
         seen_steps.push(step.body.step);
     }
-    assert!(seen_steps.len() >= 9, "the real steps arrived: {seen_steps:?}");
-    assert!(!seen_steps.contains(&50), "a forged step arrived: {seen_steps:?}");
+    assert!(
+        seen_steps.len() >= 9,
+        "the real steps arrived: {seen_steps:?}"
+    );
+    assert!(
+        !seen_steps.contains(&50),
+        "a forged step arrived: {seen_steps:?}"
+    );
     while let Ok(Some((_, Ok(event)))) =
         tokio::time::timeout(Duration::from_millis(200), events.recv()).await
     {
@@ -260,7 +277,12 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
         "monitor's act",
         tokio::process::Command::new(bin("mobileuse"))
             .args(["--identity", identity(&dir, "monitor").to_str().unwrap()])
-            .args(["act", "--device", &serial, r#"{"action":"open","text":"Clock"}"#])
+            .args([
+                "act",
+                "--device",
+                &serial,
+                r#"{"action":"open","text":"Clock"}"#,
+            ])
             .output(),
     )
     .await
@@ -281,10 +303,57 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
         .await;
     assert!(denied.is_err(), "a reflector must not act: {denied:?}");
     let after = phone_state(&adb, &serial).await;
-    assert_eq!(before["foreground"], after["foreground"], "the phone did not move");
+    assert_eq!(
+        before["foreground"], after["foreground"],
+        "the phone did not move"
+    );
 
     let status = up.terminate(15).await;
     assert!(status.code().is_some(), "up stopped");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn up_names_the_role_whose_identity_the_router_refuses() {
+    let dir = temp_dir("secure-refused");
+    let port = free_port();
+    let init = std::process::Command::new(bin("mobileuse"))
+        .args(["secure", "init"])
+        .arg(&dir)
+        .args(["--port", &port.to_string()])
+        .output()
+        .expect("mobileuse secure init runs");
+    assert!(init.status.success(), "secure init: {init:?}");
+    // The progressor's password no longer matches the router's dictionary.
+    let file = identity(&dir, "progressor").join("identity.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let line = text.lines().find(|l| l.starts_with("password")).unwrap();
+    std::fs::write(&file, text.replace(line, "password = \"stale\"")).unwrap();
+
+    let work = temp_dir("secure-refused-work");
+    let journal = work.join("journal");
+    let knowledge = work.join("knowledge.sqlite");
+    std::fs::create_dir_all(&work).unwrap();
+    let mut up = Proc::spawn_with_env(
+        "mobileuse",
+        &[
+            "up",
+            "--secure",
+            dir.to_str().unwrap(),
+            "--join-timeout-s",
+            "60",
+        ],
+        &[
+            ("MOBILEUSE_JOURNAL_DIR", journal.to_str().unwrap()),
+            ("MOBILEUSE_KNOWLEDGE_DB", knowledge.to_str().unwrap()),
+        ],
+    );
+    let refused = up.wait_for_line("authentication failed", 60).await;
+    assert!(refused.contains("progressor"), "{refused}");
+    up.wait_for_line("progressor exited", 30).await;
+    let status = within(30, "up gives up", up.child.wait()).await.unwrap();
+    assert!(!status.success(), "up must not claim the stack is up");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_dir_all(&work);
 }
