@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use mobileuse_protocol::{
     Action, ActionOutcome, ActionRequest, ActionStatus, AppInfo, DeviceInfo, DeviceSerial,
-    DeviceState, FrameId, FrameMeta, ImageFormat, InstanceId, Point, SettleOptions, Size,
+    DeviceState, FrameId, FrameMeta, ImageFormat, InstanceId, Point, Sender, SettleOptions, Size,
 };
 use tracing::{debug, info, warn, Instrument};
 
@@ -40,6 +40,8 @@ pub enum BridgeError {
     Rejected(String),
     #[error("the text has characters `input text` cannot type ({sample:?}) and the ADB keyboard is not installed; {help}")]
     MissingAdbKeyboard { sample: String, help: &'static str },
+    #[error(transparent)]
+    ActionIdTaken(#[from] crate::once::IdTaken),
 }
 
 /// Milliseconds since the Unix epoch.
@@ -416,13 +418,19 @@ impl Device {
         Ok(frame.meta.clone())
     }
 
-    /// Executes `request` at most once per action id (see [`OnceTable`]).
-    pub async fn act(&self, request: ActionRequest) -> ActionOutcome {
+    /// Executes `request` at most once per action id, for the sender that used the id first
+    /// (see [`OnceTable`]); the same id from another sender is refused.
+    pub async fn act(
+        &self,
+        sender: &Sender,
+        request: ActionRequest,
+    ) -> Result<ActionOutcome, BridgeError> {
         let id = request.action_id.clone();
         let span = tracing::info_span!("act", action_id = %id, action = request.action.name());
         self.once
-            .run(&id, || self.execute(request).instrument(span))
+            .run(&id, sender, || self.execute(request).instrument(span))
             .await
+            .map_err(BridgeError::ActionIdTaken)
     }
 
     fn check_point(&self, p: Point, what: &str) -> Result<(), BridgeError> {

@@ -7,7 +7,7 @@ use mobileuse_protocol::{
     ActionRequest, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode, Frame, FrameId,
     FrameRequest, Heartbeat, Service, ServiceError,
 };
-use tracing::{debug, Instrument};
+use tracing::{debug, warn, Instrument};
 
 use crate::device::{BridgeError, Device};
 
@@ -24,6 +24,7 @@ pub struct Presence {
 fn service_error(e: &BridgeError) -> ServiceError {
     let code = match e {
         BridgeError::Rejected(_) => ErrorCode::BadRequest,
+        BridgeError::ActionIdTaken(_) => ErrorCode::Forbidden,
         BridgeError::Capture(crate::capture::CaptureError::FormatUnavailable(_)) => {
             ErrorCode::BadRequest
         }
@@ -46,8 +47,20 @@ pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusErro
             &keys.act(&serial),
             move |request: Envelope<ActionRequest>| {
                 let d = d.clone();
-                async move { Ok::<_, ServiceError>(d.act(request.body).await) }
-                    .instrument(act_span.clone())
+                async move {
+                    d.act(&request.sender, request.body).await.map_err(|e| {
+                        if let BridgeError::ActionIdTaken(taken) = &e {
+                            warn!(
+                                action_id = %taken.action_id,
+                                refused = %request.sender,
+                                owner = %taken.owner,
+                                "refused an action id another sender used first"
+                            );
+                        }
+                        service_error(&e)
+                    })
+                }
+                .instrument(act_span.clone())
             },
         )
         .await?;

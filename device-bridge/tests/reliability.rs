@@ -1,12 +1,15 @@
-//! Several phones on one bridge, exactly-once by action id, a phone that drops mid-action,
-//! and an adb server restart.
+//! Several phones on one bridge, exactly-once by action id (and only for the sender that used
+//! it first), a phone that drops mid-action, and an adb server restart.
 
 mod common;
 
 use std::time::{Duration, Instant};
 
 use common::{assert_executed, center_of, within, Rig, STEP};
-use mobileuse_protocol::{Action, ActionId, ActionStatus, SystemButton};
+use mobileuse_protocol::{
+    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Bus, DeviceSerial, ErrorCode,
+    InstanceId, QueryError, Role, Sender, SettleOptions, SystemButton,
+};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn two_phones_one_bridge_actions_land_on_the_right_one() {
@@ -117,6 +120,44 @@ async fn a_duplicate_action_id_runs_once() {
         phone.state().settings.wifi,
         !before,
         "toggled once, not 4 times"
+    );
+
+    // The same id from another sender (the same session, another envelope sender) is
+    // refused: not executed, and its first outcome not shown.
+    let other = Bus::from_session(
+        rig.bus.session().clone(),
+        rig.bus.keys().clone(),
+        Sender {
+            role: Role::Operator,
+            instance: InstanceId::new("someone-else").unwrap(),
+        },
+    );
+    let device = DeviceSerial::new(serial.clone()).unwrap();
+    let replay = other
+        .query::<ActionRequest, ActionOutcome>(
+            &other.keys().act(&device),
+            ActionRequest {
+                action_id: id.clone(),
+                action: toggle.clone(),
+                settle: SettleOptions::default(),
+            },
+            STEP,
+        )
+        .await;
+    match replay {
+        Err(QueryError::Service(e)) => {
+            assert_eq!(e.code, ErrorCode::Forbidden, "{e}");
+            assert!(e.message.contains("first used by another sender"), "{e}");
+            let first = o1.frame_after.as_ref().unwrap().frame_id.to_string();
+            assert!(!e.message.contains(&first), "no first outcome: {e}");
+        }
+        unexpected => panic!("a replay from another sender must be refused: {unexpected:?}"),
+    }
+    assert_eq!(phone.state().settings.wifi, !before, "not toggled again");
+    assert!(
+        rig.act_with_id(&serial, id.clone(), toggle.clone())
+            .await
+            .duplicate
     );
 
     // A new id toggles again.

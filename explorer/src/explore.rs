@@ -470,9 +470,10 @@ async fn explore_steps(
     }
 }
 
-fn action_id(request: &ExploreRequest, suffix: &str) -> ActionId {
-    ActionId::new(format!("{}.{suffix}", request.run_id))
-        .unwrap_or_else(|_| ActionId::for_step(&request.run_id, 0))
+/// A fresh, unguessable id for one exploration action (`{run}.{label}.{nonce}`), so no other
+/// client can use it first. Exploration is not resumed, so nothing needs it again.
+fn action_id(request: &ExploreRequest, label: &str) -> ActionId {
+    ActionId::fresh(&request.run_id, label)
 }
 
 async fn add_item(

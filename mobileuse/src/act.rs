@@ -15,7 +15,9 @@ pub struct ActArgs {
     /// The action, e.g. '{"action":"click","coordinate":{"x":540,"y":1200}}' or
     /// '{"action":"open","text":"Clock"}'. Coordinates are device pixels.
     pub action: String,
-    /// Action id (a repeated id is not executed again) [default: a fresh one].
+    /// Action id [default: a fresh, unguessable one]. The bridge executes an id once: the same
+    /// id again from this sender (the same `--instance`) gets the first outcome, and from any
+    /// other sender it is refused.
     #[arg(long)]
     pub action_id: Option<String>,
     /// Longest wait for the screen to settle after the action.

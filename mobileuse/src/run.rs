@@ -1,5 +1,10 @@
 //! `mobileuse run "instruction"`: submit a task to an operator and stream its steps, their
 //! reflections and progress until it ends. Exit code 0 on success, 1 on any other end.
+//!
+//! The result comes from the operator that accepted the task and from nowhere else: records
+//! whose envelope names another sender are ignored with a warning, and a `Finished` event only
+//! makes `run` ask that operator (`svc/operator/{instance}/status`); its reply's result is
+//! the one printed. The same question every few seconds means a lost event cannot hang it.
 //! With `--sim`, a local stack and a simulated phone are started first and stopped after.
 
 use std::process::{ExitCode, Stdio};
@@ -7,14 +12,15 @@ use std::time::Duration;
 
 use anyhow::{bail, Context};
 use mobileuse_protocol::{
-    Action, Bus, DeviceSerial, ProgressRecord, ReflectionOutcome, ReflectionRecord, Role,
-    StepExecution, StepRecord, TaskAccepted, TaskEvent, TaskEventKind, TaskId, TaskOptions,
-    TaskOutcome, TaskRequest, TaskResult, WorkerPool,
+    Action, Bus, DeviceSerial, InstanceId, ProgressRecord, ReflectionOutcome, ReflectionRecord,
+    Role, Sender, StepExecution, StepRecord, TaskAccepted, TaskEvent, TaskEventKind, TaskId,
+    TaskOptions, TaskOutcome, TaskRequest, TaskResult, TaskStatus, TaskStatusReply,
+    TaskStatusRequest, WorkerPool,
 };
 use mobileuse_runtime::shutdown::Shutdown;
 use mobileuse_runtime::Common;
 use tokio::process::Command;
-use tracing::info;
+use tracing::{info, warn};
 
 use crate::up::{self, Stack, UpArgs};
 
@@ -180,34 +186,89 @@ async fn submit_and_follow(
         .request::<TaskRequest, TaskAccepted>(request, Duration::from_secs(30))
         .await
         .context("the operator did not take the task")?;
-    info!(%task_id, operator = %accepted.reply.body.operator, %device, "task submitted");
-    eprintln!(
-        "task {task_id} on {device}, run by {}",
-        accepted.reply.body.operator
-    );
+    let operator = accepted.reply.body.operator.clone();
+    if operator != accepted.instance {
+        bail!(
+            "operator {} answered for task {task_id} in the name of {operator}; not following it",
+            accepted.instance
+        );
+    }
+    info!(%task_id, %operator, %device, "task submitted");
+    eprintln!("task {task_id} on {device}, run by {operator}");
+    let owner = Sender {
+        role: Role::Operator,
+        instance: operator.clone(),
+    };
 
     let deadline = tokio::time::sleep(Duration::from_secs(args.timeout_s));
     tokio::pin!(deadline);
+    let mut poll =
+        tokio::time::interval_at(tokio::time::Instant::now() + STATUS_EVERY, STATUS_EVERY);
+    poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut status = StatusWatch::new(bus, &operator, &task_id);
+    // A result the operator gave when asked unprompted: printed when its `Finished` event
+    // (published after every record) arrives, or after a short grace if that event is lost.
+    let mut confirmed: Option<TaskResult> = None;
+    let grace = tokio::time::sleep(Duration::ZERO);
+    tokio::pin!(grace);
     loop {
         tokio::select! {
             Some((_, Ok(env))) = events.recv() => {
-                if args.json { println!("{}", serde_json::to_string(&env.body)?); }
-                if let TaskEventKind::Finished { result } = env.body.event {
-                    if !args.json { print_result(&result); }
-                    return Ok(if result.outcome == TaskOutcome::Success { ExitCode::SUCCESS } else { ExitCode::FAILURE });
-                } else if let TaskEventKind::Resumed { from_step } = env.body.event {
-                    if !args.json { println!("(operator restarted; resuming from step {from_step})"); }
+                if !sent_by(&owner, &env.sender, "task event") { continue; }
+                match env.body.event {
+                    TaskEventKind::Finished { .. } => {
+                        if let Some(result) = confirmed.take() {
+                            return finish(args, &task_id, result);
+                        }
+                        // Anyone who can publish could have sent this: only the operator's own
+                        // answer ends the run.
+                        match status.ask().await {
+                            Some(TaskStatus::Finished { result }) => {
+                                return finish(args, &task_id, result);
+                            }
+                            Some(other) => warn!(
+                                %task_id, %operator,
+                                "ignored a finished event the operator does not confirm: it says the task is {}",
+                                describe_status(&other)
+                            ),
+                            None => {}
+                        }
+                    }
+                    TaskEventKind::Resumed { from_step } => {
+                        if args.json { println!("{}", serde_json::to_string(&env.body)?); }
+                        else { println!("(operator restarted; resuming from step {from_step})"); }
+                    }
+                    _ => if args.json { println!("{}", serde_json::to_string(&env.body)?); },
                 }
             }
             Some((_, Ok(env))) = steps.recv() => {
+                if !sent_by(&owner, &env.sender, "step record") { continue; }
                 if args.json { println!("{}", serde_json::to_string(&env.body)?); } else { print_step(&env.body); }
             }
             Some((_, Ok(env))) = reflections.recv() => {
+                if !sent_by(&owner, &env.sender, "reflection record") { continue; }
                 if args.json { println!("{}", serde_json::to_string(&env.body)?); } else { print_reflection(&env.body); }
             }
             Some((_, Ok(env))) = progress.recv() => {
+                if !sent_by(&owner, &env.sender, "progress record") { continue; }
                 if args.json { println!("{}", serde_json::to_string(&env.body)?); }
                 else if let Some(p) = env.body.progress { println!("        progress: {p}"); }
+            }
+            // A lost event must not hang the run: ask the operator now and then.
+            _ = poll.tick(), if confirmed.is_none() => match status.ask().await {
+                Some(TaskStatus::Finished { result }) => {
+                    confirmed = Some(result);
+                    grace.as_mut().reset(tokio::time::Instant::now() + FINISHED_GRACE);
+                }
+                Some(TaskStatus::Unknown) => bail!(
+                    "operator {operator} no longer knows task {task_id} (its journal is gone?)"
+                ),
+                Some(TaskStatus::Running { .. }) | None => {}
+            },
+            () = &mut grace, if confirmed.is_some() => {
+                if let Some(result) = confirmed.take() {
+                    return finish(args, &task_id, result);
+                }
             }
             () = &mut deadline => bail!("task {task_id} did not end within {} s; it goes on in the operator", args.timeout_s),
             () = shutdown.wait() => {
@@ -216,6 +277,99 @@ async fn submit_and_follow(
             }
         }
     }
+}
+
+/// How often `run` asks the operator how the task stands, and how long it waits for it.
+const STATUS_EVERY: Duration = Duration::from_secs(3);
+const STATUS_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long a result the operator confirmed waits for its `Finished` event (and the records
+/// before it) before it is printed anyway.
+const FINISHED_GRACE: Duration = Duration::from_secs(2);
+
+/// Whether a record came from the operator that accepted the task; warns when not.
+fn sent_by(owner: &Sender, sender: &Sender, what: &str) -> bool {
+    if sender == owner {
+        return true;
+    }
+    warn!(
+        %sender, operator = %owner.instance,
+        "ignored a {what} not sent by the operator that accepted the task"
+    );
+    false
+}
+
+/// Asks the operator that accepted the task where it stands, warning once per outage.
+struct StatusWatch<'a> {
+    bus: &'a Bus,
+    key: String,
+    task_id: TaskId,
+    failing: bool,
+}
+
+impl<'a> StatusWatch<'a> {
+    fn new(bus: &'a Bus, operator: &InstanceId, task_id: &TaskId) -> Self {
+        StatusWatch {
+            bus,
+            key: bus.keys().operator_status(operator),
+            task_id: task_id.clone(),
+            failing: false,
+        }
+    }
+
+    /// The operator's answer; `None` when it gave none (logged the first time in a row).
+    async fn ask(&mut self) -> Option<TaskStatus> {
+        let request = TaskStatusRequest {
+            task_id: self.task_id.clone(),
+        };
+        let reply = self
+            .bus
+            .query::<TaskStatusRequest, TaskStatusReply>(&self.key, request, STATUS_TIMEOUT)
+            .await;
+        match reply {
+            Ok(env) if env.body.task_id == self.task_id => {
+                self.failing = false;
+                Some(env.body.status)
+            }
+            Ok(env) => {
+                warn!(key = %self.key, "the operator answered for task {} instead", env.body.task_id);
+                None
+            }
+            Err(e) => {
+                if !self.failing {
+                    warn!(key = %self.key, "cannot ask the operator how the task stands: {e}; asking again every {} s", STATUS_EVERY.as_secs());
+                }
+                self.failing = true;
+                None
+            }
+        }
+    }
+}
+
+fn describe_status(status: &TaskStatus) -> String {
+    match status {
+        TaskStatus::Running { step } => format!("running at step {step}"),
+        TaskStatus::Finished { result } => format!("finished: {:?}", result.outcome),
+        TaskStatus::Unknown => "unknown to it".into(),
+    }
+}
+
+/// Prints the result the operator confirmed and gives the exit code.
+fn finish(args: &RunArgs, task_id: &TaskId, result: TaskResult) -> anyhow::Result<ExitCode> {
+    let code = if result.outcome == TaskOutcome::Success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    };
+    if args.json {
+        let event = TaskEvent {
+            task_id: task_id.clone(),
+            event: TaskEventKind::Finished { result },
+        };
+        println!("{}", serde_json::to_string(&event)?);
+    } else {
+        print_result(&result);
+    }
+    Ok(code)
 }
 
 fn describe(action: &Action) -> String {

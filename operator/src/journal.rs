@@ -10,8 +10,8 @@
 use std::path::{Path, PathBuf};
 
 use mobileuse_protocol::{
-    Action, ActionId, FrameMeta, ModelUsage, StepRecord, TaskCounters, TaskId, TaskRequest,
-    TaskResult,
+    Action, ActionId, FrameMeta, InstanceId, ModelUsage, StepRecord, TaskCounters, TaskId,
+    TaskRequest, TaskResult, TaskStatus,
 };
 use serde::{Deserialize, Serialize};
 use tokio::io::AsyncWriteExt;
@@ -24,6 +24,10 @@ use tokio::io::AsyncWriteExt;
 pub enum Entry {
     Started {
         request: TaskRequest,
+        /// The operator instance that accepted the task: a resume under another instance
+        /// cannot re-send the planned action (the bridge binds an action id to its sender).
+        #[serde(default)]
+        operator: Option<InstanceId>,
     },
     /// The model chose an action; about to execute it.
     Planned {
@@ -121,6 +125,26 @@ impl Journal {
         self.path(task).exists()
     }
 
+    /// Where a task stands by its journal: finished with its result, running at the step it
+    /// is in (a planned step, or the one after the last done), or unknown without a journal.
+    /// The journal is the truth `svc/operator/{instance}/status` answers from: the result is
+    /// on disk before the `Finished` event is published.
+    pub fn status(&self, task: &TaskId) -> Result<TaskStatus, JournalError> {
+        if !self.exists(task) {
+            return Ok(TaskStatus::Unknown);
+        }
+        let mut step = 0;
+        for entry in self.read(task)? {
+            match entry {
+                Entry::Finished { result } => return Ok(TaskStatus::Finished { result }),
+                Entry::Planned { step: planned, .. } => step = planned,
+                Entry::Done { record, .. } => step = record.step + 1,
+                Entry::Started { .. } | Entry::Knowledge { .. } => {}
+            }
+        }
+        Ok(TaskStatus::Running { step })
+    }
+
     /// Every journal in the directory whose task has not finished.
     pub fn unfinished(&self) -> Result<Vec<(PathBuf, Vec<Entry>)>, JournalError> {
         let entries = std::fs::read_dir(&self.dir).map_err(|source| JournalError::Io {
@@ -189,7 +213,13 @@ mod tests {
         let journal = Journal::open(&dir).unwrap();
         let task = TaskId::new("t1").unwrap();
         journal
-            .append(&task, &Entry::Started { request: request() })
+            .append(
+                &task,
+                &Entry::Started {
+                    request: request(),
+                    operator: None,
+                },
+            )
             .await
             .unwrap();
         assert_eq!(journal.unfinished().unwrap().len(), 1);
@@ -200,13 +230,124 @@ mod tests {
             .and_then(|mut f| std::io::Write::write_all(&mut f, b"{\"entry\":\"plan"))
             .unwrap();
         let entries = journal.read(&task).unwrap();
-        assert_eq!(entries, vec![Entry::Started { request: request() }]);
+        assert_eq!(
+            entries,
+            vec![Entry::Started {
+                request: request(),
+                operator: None,
+            }]
+        );
 
         // Damage in the middle is reported, not skipped.
         std::fs::write(journal.path(&task), "garbage\n{}\n").unwrap();
         let err = journal.read(&task).unwrap_err();
         assert!(err.to_string().contains("line 1"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    fn planned(step: u32, action_id: ActionId) -> Entry {
+        Entry::Planned {
+            step,
+            thought: "Type the title.".into(),
+            description: "Type Groceries".into(),
+            action: Action::Type {
+                text: "Groceries".into(),
+            },
+            action_id,
+            confidence: Some(-0.01),
+            usage: ModelUsage::default(),
+            frame_before: FrameMeta {
+                frame_id: mobileuse_protocol::FrameId::new("f1").unwrap(),
+                device: DeviceSerial::new("emulator-5554").unwrap(),
+                format: mobileuse_protocol::ImageFormat::Png,
+                width: 1080,
+                height: 2400,
+                captured_at_ms: 1,
+                capture_method: "screencap-raw".into(),
+                content_hash: None,
+            },
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn a_planned_action_id_and_the_accepting_operator_come_back_for_a_resume() {
+        let dir = std::env::temp_dir().join(format!("mu-journal-id-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let journal = Journal::open(&dir).unwrap();
+        let task = TaskId::new("t1").unwrap();
+        let id = ActionId::fresh(&task, "s4");
+        let operator = InstanceId::new("operator-7").unwrap();
+        let started = Entry::Started {
+            request: request(),
+            operator: Some(operator.clone()),
+        };
+        for entry in [started, planned(4, id.clone())] {
+            journal.append(&task, &entry).await.unwrap();
+        }
+        let state = crate::task::TaskState::replay(journal.read(&task).unwrap()).unwrap();
+        assert_eq!(
+            state.pending_action_id(),
+            Some(&id),
+            "the same id is re-sent"
+        );
+        assert_eq!(state.accepted_by(), Some(&operator));
+        assert_eq!(
+            journal.status(&task).unwrap(),
+            TaskStatus::Running { step: 4 }
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn status_follows_the_journal() {
+        let dir = std::env::temp_dir().join(format!("mu-journal-st-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let journal = Journal::open(&dir).unwrap();
+        let task = TaskId::new("t1").unwrap();
+        assert_eq!(journal.status(&task).unwrap(), TaskStatus::Unknown);
+        let started = Entry::Started {
+            request: request(),
+            operator: None,
+        };
+        journal.append(&task, &started).await.unwrap();
+        assert_eq!(
+            journal.status(&task).unwrap(),
+            TaskStatus::Running { step: 0 }
+        );
+        let result = TaskResult {
+            outcome: mobileuse_protocol::TaskOutcome::Success,
+            answer: None,
+            steps: 9,
+            reason: "global reflector: done".into(),
+            counters: TaskCounters::default(),
+        };
+        journal
+            .append(
+                &task,
+                &Entry::Finished {
+                    result: result.clone(),
+                },
+            )
+            .await
+            .unwrap();
+        assert_eq!(
+            journal.status(&task).unwrap(),
+            TaskStatus::Finished { result }
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn journals_without_the_accepting_operator_still_read() {
+        let line = serde_json::to_string(&Entry::Started {
+            request: request(),
+            operator: None,
+        })
+        .unwrap()
+        .replace(",\"operator\":null", "");
+        assert!(!line.contains("operator"), "{line}");
+        let entry: Entry = serde_json::from_str(&line).unwrap();
+        assert!(matches!(entry, Entry::Started { operator: None, .. }));
     }
 
     #[tokio::test(flavor = "multi_thread")]
@@ -224,7 +365,13 @@ mod tests {
                 created_at_ms: 1,
             }],
         };
-        for entry in [Entry::Started { request: request() }, knowledge.clone()] {
+        for entry in [
+            Entry::Started {
+                request: request(),
+                operator: None,
+            },
+            knowledge.clone(),
+        ] {
             journal.append(&task, &entry).await.unwrap();
         }
         let entries = journal.read(&task).unwrap();

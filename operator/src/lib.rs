@@ -1,8 +1,9 @@
 //! The Operator: owns each task from instruction to result.
 //!
 //! - [`run`]: the service. Serves `svc/operator/{instance}` (a `TaskRequest` gets a
-//!   `TaskAccepted`), resumes the unfinished tasks of its journal at start, and runs each task
-//!   in its own Tokio task.
+//!   `TaskAccepted`) and `svc/operator/{instance}/status` (a `TaskStatusRequest` gets the
+//!   task's state from its journal), resumes the unfinished tasks of its journal at start,
+//!   and runs each task in its own Tokio task.
 //! - [`task`]: one task's step loop (DESIGN.md section 4): frame, model call, action,
 //!   reflections on demand, progress, journal.
 //! - [`triggers`]: when the Trajectory Reflector is asked.
@@ -21,7 +22,8 @@ use std::sync::{Arc, Mutex};
 
 use mobileuse_model::{ModelArgs, ModelClient, ModelConfig};
 use mobileuse_protocol::{
-    Bus, Envelope, ErrorCode, Role, ServiceError, TaskAccepted, TaskId, TaskRequest, WorkerPool,
+    Bus, Envelope, ErrorCode, Role, ServiceError, TaskAccepted, TaskId, TaskRequest,
+    TaskStatusReply, TaskStatusRequest, WorkerPool,
 };
 use mobileuse_runtime::shutdown::Shutdown;
 use mobileuse_runtime::Common;
@@ -130,10 +132,23 @@ pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow
         })
     });
 
+    let me = bus.sender().instance.clone();
     if let Some(shared) = &shared {
         for (path, entries) in journal.unfinished()? {
             match TaskState::replay(entries) {
-                Some(state) => start(shared, &running, state),
+                Some(state) => {
+                    if let Some(accepted_by) = state.accepted_by().filter(|a| **a != me) {
+                        warn!(
+                            task_id = %state.request().task_id,
+                            %accepted_by,
+                            "resuming a task another operator instance accepted: the bridge \
+                             refuses its planned action (an action id is bound to its sender) \
+                             and `mobileuse run` follows only {accepted_by}; start this \
+                             operator with `--instance {accepted_by}` to resume it in full"
+                        );
+                    }
+                    start(shared, &running, state)
+                }
                 None => warn!(path = %path.display(), "journal without a start entry; ignored"),
             }
         }
@@ -154,14 +169,36 @@ pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow
         })
         .await?
     };
+    let status_service = {
+        let journal = journal.clone();
+        bus.serve(
+            &bus.keys().operator_status(&me),
+            move |request: Envelope<TaskStatusRequest>| {
+                let journal = journal.clone();
+                async move { status(journal, request.body.task_id).await }
+            },
+        )
+        .await?
+    };
     info!(%key, journal = %config.journal_dir.display(), "operator serving tasks");
     shutdown.wait().await;
+    drop(status_service);
     drop(service);
     for (task, handle) in running.lock().expect("running tasks").drain() {
         info!(task_id = %task, "stopping; the task resumes from its journal on the next start");
         handle.abort();
     }
     Ok(())
+}
+
+/// `svc/operator/{instance}/status`: the task as its journal has it.
+async fn status(journal: Journal, task_id: TaskId) -> Result<TaskStatusReply, ServiceError> {
+    let id = task_id.clone();
+    let status = tokio::task::spawn_blocking(move || journal.status(&id))
+        .await
+        .map_err(|e| ServiceError::new(ErrorCode::Internal, format!("status lookup: {e}")))?
+        .map_err(|e| ServiceError::new(ErrorCode::Internal, e.to_string()))?;
+    Ok(TaskStatusReply { task_id, status })
 }
 
 fn start(
@@ -222,6 +259,7 @@ async fn accept(
             &task_id,
             &Entry::Started {
                 request: request.clone(),
+                operator: Some(instance.clone()),
             },
         )
         .await

@@ -16,8 +16,8 @@ use mobileuse_model::{
 use mobileuse_protocol::{
     Action, ActionId, ActionOutcome, ActionReflection, ActionReflectionRequest, ActionRequest,
     ActionStatus, ActionVerdict, Bus, CaptureRequest, DeviceInfo, Frame, FrameMeta, FrameRef,
-    FrameRequest, GlobalReflectionRequest, GlobalVerdict, Heartbeat, ImageFormat, ModelUsage,
-    PoolError, ProgressRecord, ProgressRequest, ReflectionLevel, ReflectionOutcome,
+    FrameRequest, GlobalReflectionRequest, GlobalVerdict, Heartbeat, ImageFormat, InstanceId,
+    ModelUsage, PoolError, ProgressRecord, ProgressRequest, ReflectionLevel, ReflectionOutcome,
     ReflectionRecord, SettleOptions, StepExecution, StepRecord, StepSummary, TaskCounters,
     TaskEvent, TaskEventKind, TaskOutcome, TaskRequest, TaskResult, TerminateStatus,
     TrajectoryReflectionRequest, WorkerPool,
@@ -79,6 +79,9 @@ pub struct TaskState {
     resumed_from: Option<u32>,
     /// K_I, retrieved once at task start (journaled); `None` until then.
     knowledge: Option<Vec<mobileuse_protocol::KnowledgeItem>>,
+    /// The operator instance that accepted the task, from the journal (`None` in journals
+    /// written before it was recorded).
+    accepted_by: Option<InstanceId>,
 }
 
 impl TaskState {
@@ -99,16 +102,18 @@ impl TaskState {
             pending: None,
             resumed_from: None,
             knowledge: None,
+            accepted_by: None,
         }
     }
 
     /// Rebuilds a task from its journal; `None` when the journal holds no start.
     pub fn replay(entries: Vec<Entry>) -> Option<TaskState> {
         let mut entries = entries.into_iter();
-        let Some(Entry::Started { request }) = entries.next() else {
+        let Some(Entry::Started { request, operator }) = entries.next() else {
             return None;
         };
         let mut state = TaskState::new(request);
+        state.accepted_by = operator;
         for entry in entries {
             match entry {
                 Entry::Started { .. } | Entry::Finished { .. } => {}
@@ -185,6 +190,16 @@ impl TaskState {
 
     pub fn request(&self) -> &TaskRequest {
         &self.request
+    }
+
+    /// The operator instance that accepted the task, when the journal says.
+    pub fn accepted_by(&self) -> Option<&InstanceId> {
+        self.accepted_by.as_ref()
+    }
+
+    /// The action id of the step that was planned but not finished, which a resume re-sends.
+    pub fn pending_action_id(&self) -> Option<&ActionId> {
+        self.pending.as_ref().map(|p| &p.action_id)
     }
 }
 
@@ -437,7 +452,9 @@ async fn plan(
         thought: reply.parsed.thought.clone(),
         description: reply.parsed.description.clone(),
         action: reply.action,
-        action_id: ActionId::for_step(&state.request.task_id, state.step),
+        // Unguessable, and journaled with the plan before it is sent: a resumed operator
+        // re-sends this same id, which nobody else could have used first.
+        action_id: ActionId::fresh(&state.request.task_id, &format!("s{}", state.step)),
         confidence: reply.confidence,
         usage,
         frame_before,

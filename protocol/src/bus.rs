@@ -15,7 +15,7 @@ use tracing::{debug, warn};
 use zenoh::qos::CongestionControl;
 use zenoh::query::{ConsolidationMode, QueryTarget};
 
-use crate::codec::{self, DecodeError, Envelope, Sender};
+use crate::codec::{self, DecodeError, Envelope, Sender, WrongSender};
 use crate::ids::InstanceId;
 use crate::keys::{BadRoot, Keys};
 use crate::messages::{ErrorCode, Message, ServiceError};
@@ -298,7 +298,9 @@ impl Bus {
             .map_err(zerr)
     }
 
-    /// Subscribes to messages of type `T` on `key` (may contain wildcards).
+    /// Subscribes to messages of type `T` on `key` (may contain wildcards). When one role
+    /// alone writes there ([`Keys::writer`]), a message claiming another sender role is
+    /// dropped with a warning and never returned.
     pub async fn subscribe<T: Message>(&self, key: &str) -> Result<Subscription<T>, BusError> {
         let inner = self
             .session
@@ -307,6 +309,7 @@ impl Bus {
             .map_err(zerr)?;
         Ok(Subscription {
             inner,
+            writer: self.keys.writer(key),
             _ty: std::marker::PhantomData,
         })
     }
@@ -330,6 +333,9 @@ impl Bus {
     }
 
     /// Sends `request` to whoever serves `key` and waits at most `timeout` for the reply.
+    /// When one role alone serves `key` ([`Keys::writer`]), a reply claiming another sender
+    /// role is dropped with a warning and the next reply awaited; if no other comes, the
+    /// error is [`QueryError::WrongSender`].
     pub async fn query<Req: Message, Rep: Message>(
         &self,
         key: &str,
@@ -337,6 +343,7 @@ impl Bus {
         timeout: Duration,
     ) -> Result<Envelope<Rep>, QueryError> {
         let bytes = codec::encode(&self.envelope(request)).map_err(BusError::from)?;
+        let writer = self.keys.writer(key);
         let started = Instant::now();
         let replies = self
             .session
@@ -348,14 +355,20 @@ impl Bus {
             .timeout(timeout)
             .await
             .map_err(zerr)?;
-        let first =
-            tokio::time::timeout(timeout + Duration::from_millis(500), replies.recv_async())
-                .await
-                .ok()
-                .and_then(Result::ok);
-        let Some(reply) = first else {
-            return Err(
-                if started.elapsed() + Duration::from_millis(50) >= timeout {
+        let timed_out = || started.elapsed() + Duration::from_millis(50) >= timeout;
+        let mut dropped = None;
+        loop {
+            let next = tokio::time::timeout_at(
+                (started + timeout + Duration::from_millis(500)).into(),
+                replies.recv_async(),
+            )
+            .await
+            .ok()
+            .and_then(Result::ok);
+            let Some(reply) = next else {
+                return Err(if let Some(wrong) = dropped {
+                    QueryError::WrongSender(wrong)
+                } else if timed_out() {
                     QueryError::Timeout {
                         key: key.to_owned(),
                         timeout_ms: timeout.as_millis() as u64,
@@ -364,26 +377,36 @@ impl Bus {
                     QueryError::NoService {
                         key: key.to_owned(),
                     }
-                },
-            );
-        };
-        match reply.result() {
-            Ok(sample) => Ok(codec::decode::<Rep>(&sample.payload().to_bytes())?),
-            Err(err) => {
-                let bytes = err.payload().to_bytes();
-                match codec::decode::<ServiceError>(&bytes) {
-                    Ok(env) => Err(QueryError::Service(env.body)),
-                    // Zenoh itself answers a query that ran out of time with an error reply.
-                    Err(_) if started.elapsed() + Duration::from_millis(50) >= timeout => {
-                        Err(QueryError::Timeout {
+                });
+            };
+            let result = match reply.result() {
+                Ok(sample) => codec::decode::<Rep>(&sample.payload().to_bytes())
+                    .map_err(QueryError::from)
+                    .and_then(|env| from_writer(env, writer).map_err(QueryError::WrongSender)),
+                Err(err) => {
+                    let bytes = err.payload().to_bytes();
+                    match codec::decode::<ServiceError>(&bytes) {
+                        Ok(env) => match from_writer(env, writer) {
+                            Ok(env) => Err(QueryError::Service(env.body)),
+                            Err(wrong) => Err(QueryError::WrongSender(wrong)),
+                        },
+                        // Zenoh itself answers a query that ran out of time with an error reply.
+                        Err(_) if timed_out() => Err(QueryError::Timeout {
                             key: key.to_owned(),
                             timeout_ms: timeout.as_millis() as u64,
-                        })
+                        }),
+                        Err(_) => Err(QueryError::Bus(BusError::Zenoh(
+                            String::from_utf8_lossy(&bytes).into_owned(),
+                        ))),
                     }
-                    Err(_) => Err(QueryError::Bus(BusError::Zenoh(
-                        String::from_utf8_lossy(&bytes).into_owned(),
-                    ))),
                 }
+            };
+            match result {
+                Err(QueryError::WrongSender(wrong)) => {
+                    warn!(%key, "{wrong}");
+                    dropped = Some(wrong);
+                }
+                other => return other,
             }
         }
     }
@@ -480,12 +503,16 @@ impl Bus {
             .timeout(timeout)
             .await
             .map_err(zerr)?;
+        let writer = self.keys.writer(key);
         let mut out = Vec::new();
         let collect = async {
             while let Ok(reply) = replies.recv_async().await {
                 if let Ok(sample) = reply.result() {
                     match codec::decode::<Rep>(&sample.payload().to_bytes()) {
-                        Ok(env) => out.push(env),
+                        Ok(env) => match from_writer(env, writer) {
+                            Ok(env) => out.push(env),
+                            Err(wrong) => warn!(key = %sample.key_expr(), "{wrong}"),
+                        },
                         Err(e) => warn!(key = %sample.key_expr(), "unreadable reply: {e}"),
                     }
                 }
@@ -508,19 +535,38 @@ impl Drop for Service {
     }
 }
 
+/// `env` when `writer` is `None` or its claimed sender plays `writer`.
+fn from_writer<T>(env: Envelope<T>, writer: Option<Role>) -> Result<Envelope<T>, WrongSender> {
+    match writer {
+        Some(role) => env.expect_sender(role),
+        None => Ok(env),
+    }
+}
+
 /// Messages of one type from a subscription.
 pub struct Subscription<T> {
     inner: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    /// The one role that writes on the subscribed key, if one does.
+    writer: Option<Role>,
     _ty: std::marker::PhantomData<T>,
 }
 
 impl<T: Message> Subscription<T> {
     /// The next message with its key; `None` when the subscription is closed. A message that
-    /// does not decode is returned as an error, so the caller can log it and go on.
+    /// does not decode is returned as an error, so the caller can log it and go on. A message
+    /// whose claimed sender is not the key's one writer is dropped here with a warning.
     pub async fn recv(&self) -> Option<(String, Result<Envelope<T>, DecodeError>)> {
-        let sample = self.inner.recv_async().await.ok()?;
-        let key = sample.key_expr().as_str().to_owned();
-        Some((key, codec::decode::<T>(&sample.payload().to_bytes())))
+        loop {
+            let sample = self.inner.recv_async().await.ok()?;
+            let key = sample.key_expr().as_str().to_owned();
+            match codec::decode::<T>(&sample.payload().to_bytes()) {
+                Ok(env) => match from_writer(env, self.writer) {
+                    Ok(env) => return Some((key, Ok(env))),
+                    Err(wrong) => warn!(%key, "{wrong}"),
+                },
+                Err(e) => return Some((key, Err(e))),
+            }
+        }
     }
 }
 
@@ -533,6 +579,9 @@ pub enum QueryError {
     NoService { key: String },
     #[error("service error: {0}")]
     Service(ServiceError),
+    /// The only reply claimed a sender that does not serve this key.
+    #[error("{0}")]
+    WrongSender(WrongSender),
     #[error("reply does not decode: {0}")]
     Decode(#[from] DecodeError),
     #[error(transparent)]
@@ -544,7 +593,10 @@ impl QueryError {
     pub fn is_transport(&self) -> bool {
         matches!(
             self,
-            QueryError::Timeout { .. } | QueryError::NoService { .. } | QueryError::Bus(_)
+            QueryError::Timeout { .. }
+                | QueryError::NoService { .. }
+                | QueryError::Bus(_)
+                | QueryError::WrongSender(_)
         )
     }
 }

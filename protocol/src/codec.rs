@@ -31,11 +31,30 @@ impl SchemaVersion {
     };
 }
 
-/// Who sent a message.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// Who sent a message, as the sender claims it. On an open bus anyone may claim anything;
+/// on the secure profile the router's access-control list only lets a role's own identity
+/// write the keys that role owns, which makes the claimed role trustworthy there.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Sender {
     pub role: Role,
     pub instance: InstanceId,
+}
+
+impl std::fmt::Display for Sender {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.role, self.instance)
+    }
+}
+
+/// A message whose claimed sender is not the role that alone writes where it was read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "a {kind:?} message claims to come from {sender}, but only the {expected} writes it; dropped"
+)]
+pub struct WrongSender {
+    pub kind: String,
+    pub expected: Role,
+    pub sender: Sender,
 }
 
 /// W3C trace context, carried so one task's spans join up across processes.
@@ -67,6 +86,23 @@ impl<T: Message> Envelope<T> {
             sent_at_ms: now_ms(),
             trace: TraceContext::default(),
             body,
+        }
+    }
+}
+
+impl<T> Envelope<T> {
+    /// The envelope, when its claimed sender plays `role`; a [`WrongSender`] otherwise. The one
+    /// check of "only this role writes this": [`crate::Bus`] applies it to every subscription
+    /// and query reply on a key that [`crate::Keys::writer`] gives one writer.
+    pub fn expect_sender(self, role: Role) -> Result<Self, WrongSender> {
+        if self.sender.role == role {
+            Ok(self)
+        } else {
+            Err(WrongSender {
+                kind: self.kind,
+                expected: role,
+                sender: self.sender,
+            })
         }
     }
 }
@@ -282,6 +318,19 @@ mod tests {
         })
         .unwrap();
         assert_eq!(decode::<Heartbeat>(&bytes).unwrap().body.seq, 7);
+    }
+
+    #[test]
+    fn expect_sender_checks_the_claimed_role() {
+        let env = sample();
+        assert_eq!(env.clone().expect_sender(Role::Test), Ok(env.clone()));
+        let err = env.expect_sender(Role::Operator).unwrap_err();
+        assert_eq!(err.expected, Role::Operator);
+        assert_eq!(err.sender.to_string(), "test/t1");
+        assert!(
+            err.to_string().contains("only the operator writes it"),
+            "{err}"
+        );
     }
 
     #[test]

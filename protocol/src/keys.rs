@@ -165,6 +165,45 @@ impl Keys {
         )
     }
 
+    /// `{root}/svc/operator/{instance}/status` — queryable by that operator instance: a
+    /// [`crate::TaskStatusRequest`] gets a [`crate::TaskStatusReply`] (running at step n,
+    /// finished with its result, or unknown). `mobileuse run` asks the operator that accepted
+    /// its task here, and takes the result only from this reply, never from an event alone.
+    pub fn operator_status(&self, instance: &InstanceId) -> String {
+        format!(
+            "{}/svc/{}/{}/status",
+            self.root,
+            Role::Operator.as_str(),
+            instance.key_chunk()
+        )
+    }
+
+    /// The one role that writes what is read on `key` (a concrete key or a pattern), or `None`
+    /// when several roles do or the key is not ours:
+    ///
+    /// | key | writer |
+    /// |---|---|
+    /// | `task/**` (events, steps, reflection and progress records) | operator |
+    /// | `device/**` (info, and the replies of `act`, `capture`, `frame/*`) | device-bridge |
+    /// | `svc/{role}/**` (the replies of that service) | `{role}` |
+    /// | `knowledge/**` (the replies of `knowledge/query`) | knowledge |
+    ///
+    /// [`crate::Bus`] drops, with a warning, a message or reply on such a key whose envelope
+    /// claims another role. A claim is only as good as the bus: on the secure profile the
+    /// router's access-control list makes it true; on an open bus it keeps out the honest
+    /// mistake and the careless forger, not one who claims the right role.
+    pub fn writer(&self, key: &str) -> Option<Role> {
+        let rest = key.strip_prefix(&self.root)?.strip_prefix('/')?;
+        let mut chunks = rest.split('/');
+        match chunks.next()? {
+            "task" => Some(Role::Operator),
+            "device" => Some(Role::DeviceBridge),
+            "svc" => chunks.next()?.parse().ok(),
+            "knowledge" => Some(Role::Knowledge),
+            _ => None,
+        }
+    }
+
     /// `{root}/alive/{role}/{instance}` — liveliness token of every process.
     pub fn alive(&self, role: Role, instance: &InstanceId) -> String {
         format!(
@@ -272,6 +311,40 @@ mod tests {
         let frame = FrameId::new("f1a-3").unwrap();
         assert_eq!(k.parse_frame(&k.frame(&dev, &frame)), Some((dev, frame)));
         assert_eq!(k.parse_frame("lab/phones/device/x/info"), None);
+    }
+
+    #[test]
+    fn each_read_key_names_its_one_writer() {
+        let k = Keys::new("lab").unwrap();
+        let task = TaskId::new("t1").unwrap();
+        let dev = DeviceSerial::new("emulator-5554").unwrap();
+        let inst = InstanceId::new("op-1").unwrap();
+        assert_eq!(k.operator_status(&inst), "lab/svc/operator/op-1/status");
+        for (key, writer) in [
+            (k.task_event(&task), Some(Role::Operator)),
+            (k.all_task_events(), Some(Role::Operator)),
+            (k.task_steps(&task), Some(Role::Operator)),
+            (k.task_reflections(&task), Some(Role::Operator)),
+            (k.task_progress(&task), Some(Role::Operator)),
+            (k.device_info(&dev), Some(Role::DeviceBridge)),
+            (k.all_device_info(), Some(Role::DeviceBridge)),
+            (k.act(&dev), Some(Role::DeviceBridge)),
+            (k.capture(&dev), Some(Role::DeviceBridge)),
+            (k.frames(&dev), Some(Role::DeviceBridge)),
+            (k.service(Role::Operator, &inst), Some(Role::Operator)),
+            (k.operator_status(&inst), Some(Role::Operator)),
+            (
+                k.service(Role::GlobalReflector, &inst),
+                Some(Role::GlobalReflector),
+            ),
+            (k.knowledge_query(), Some(Role::Knowledge)),
+            (k.everything(), None),
+            (k.alive(Role::Operator, &inst), None),
+            ("lab/svc/*/x".to_owned(), None),
+            ("mobileuse/task/t1/event".to_owned(), None),
+        ] {
+            assert_eq!(k.writer(&key), writer, "{key}");
+        }
     }
 
     #[test]

@@ -23,7 +23,9 @@ pub use bus::{
     Bus, BusArgs, BusConfig, BusError, BusEvent, BusFile, Mode, QueryError, Service, Subscription,
     Watch,
 };
-pub use codec::{decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender};
+pub use codec::{
+    decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender, WrongSender,
+};
 pub use ids::{ActionId, DeviceSerial, FrameId, IdError, InstanceId, KnowledgeId, TaskId};
 pub use keys::Keys;
 pub use messages::*;

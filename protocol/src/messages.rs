@@ -29,6 +29,8 @@ messages! {
     TaskRequest => "task.request",
     TaskAccepted => "task.accepted",
     TaskEvent => "task.event",
+    TaskStatusRequest => "task.status.request",
+    TaskStatusReply => "task.status.reply",
     StepRecord => "task.step",
     ActionRequest => "device.act.request",
     ActionOutcome => "device.act.outcome",
@@ -281,6 +283,36 @@ pub enum TaskEventKind {
 pub struct TaskEvent {
     pub task_id: TaskId,
     pub event: TaskEventKind,
+}
+
+/// Sent to `svc/operator/{instance}/status`: how does this task stand?
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskStatusRequest {
+    pub task_id: TaskId,
+}
+
+/// Where a task stands, as the operator that owns it knows from its journal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum TaskStatus {
+    /// Running (or waiting to resume from its journal) at step `step`, counted from 0.
+    Running {
+        step: u32,
+    },
+    Finished {
+        result: TaskResult,
+    },
+    /// This operator does not know the task.
+    Unknown,
+}
+
+/// The operator's reply to a [`TaskStatusRequest`]. `mobileuse run` takes a task's result
+/// from this reply of the operator that accepted the task, not from a `Finished` event,
+/// which anyone able to publish could fake.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaskStatusReply {
+    pub task_id: TaskId,
+    pub status: TaskStatus,
 }
 
 /// Tokens one model call used (OpenTelemetry `gen_ai.usage.*`).
@@ -702,6 +734,8 @@ pub enum ErrorCode {
     /// The work failed inside the service (model error, adb error, ...).
     Internal,
     Timeout,
+    /// The caller may not do this, e.g. use an action id another sender used first.
+    Forbidden,
 }
 
 /// A service's error reply. `message` says what the user can do about it.

@@ -104,6 +104,13 @@ pub fn all() -> Vec<Sample> {
         prompt_tokens: 7500,
         completion_tokens: 400,
     };
+    let result = TaskResult {
+        outcome: TaskOutcome::Success,
+        answer: None,
+        steps: 5,
+        reason: "global reflector: done".into(),
+        counters,
+    };
     vec![
         sample(
             k.service(Role::Operator, &operator),
@@ -130,14 +137,23 @@ pub fn all() -> Vec<Sample> {
             TaskEvent {
                 task_id: task.clone(),
                 event: TaskEventKind::Finished {
-                    result: TaskResult {
-                        outcome: TaskOutcome::Success,
-                        answer: None,
-                        steps: 5,
-                        reason: "global reflector: done".into(),
-                        counters,
-                    },
+                    result: result.clone(),
                 },
+            },
+        ),
+        sample(
+            k.operator_status(&operator),
+            Role::Cli,
+            TaskStatusRequest {
+                task_id: task.clone(),
+            },
+        ),
+        sample(
+            k.operator_status(&operator),
+            Role::Operator,
+            TaskStatusReply {
+                task_id: task.clone(),
+                status: TaskStatus::Finished { result },
             },
         ),
         sample(
@@ -149,7 +165,7 @@ pub fn all() -> Vec<Sample> {
                 thought: "The note is typed; save it.".into(),
                 description: "Tap the Save button".into(),
                 action: action.clone(),
-                action_id: ActionId::for_step(&task, 3),
+                action_id: ActionId::new("task-golden.s3").expect("valid"),
                 confidence: Some(-0.0123),
                 frame_before: frame.clone(),
                 frame_after: Some(frame2.clone()),
@@ -162,7 +178,7 @@ pub fn all() -> Vec<Sample> {
             k.act(&device),
             Role::Operator,
             ActionRequest {
-                action_id: ActionId::for_step(&task, 4),
+                action_id: ActionId::new("task-golden.s4").expect("valid"),
                 action: Action::Type {
                     text: "milk & eggs".into(),
                 },
@@ -173,7 +189,7 @@ pub fn all() -> Vec<Sample> {
             k.act(&device),
             Role::DeviceBridge,
             ActionOutcome {
-                action_id: ActionId::for_step(&task, 4),
+                action_id: ActionId::new("task-golden.s4").expect("valid"),
                 status: ActionStatus::Executed,
                 frame_after: Some(meta.clone()),
                 duplicate: false,

@@ -19,6 +19,8 @@ fn samples_round_trip_typed() {
             "task.request" => round_trip::<TaskRequest>(&s.bytes),
             "task.accepted" => round_trip::<TaskAccepted>(&s.bytes),
             "task.event" => round_trip::<TaskEvent>(&s.bytes),
+            "task.status.request" => round_trip::<TaskStatusRequest>(&s.bytes),
+            "task.status.reply" => round_trip::<TaskStatusReply>(&s.bytes),
             "task.step" => round_trip::<StepRecord>(&s.bytes),
             "device.act.request" => round_trip::<ActionRequest>(&s.bytes),
             "device.act.outcome" => round_trip::<ActionOutcome>(&s.bytes),

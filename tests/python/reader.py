@@ -39,6 +39,9 @@ def checks(kind, body):
         return {"model": body["model"], "screen_width": body["screen"]["width"]}
     if kind == "reflect.record":
         return {"verdict": body["outcome"]["verdict"], "level": body["level"]}
+    if kind == "task.status.reply":
+        status = body["status"]
+        return {"state": status["state"], "outcome": status["result"]["outcome"]}
     return {"fields": sorted(body.keys())}
 
 

@@ -80,5 +80,7 @@ async fn python_reads_every_kind_by_field_name() {
     assert_eq!(decoded["device.info"]["checks"]["screen_width"], 1080);
     assert_eq!(decoded["reflect.record"]["checks"]["verdict"], "no_change");
     assert_eq!(decoded["task.request"]["checks"]["theta"], -0.001);
+    assert_eq!(decoded["task.status.reply"]["checks"]["state"], "finished");
+    assert_eq!(decoded["task.status.reply"]["checks"]["outcome"], "success");
     let _ = within(10, "python exits", child.wait()).await;
 }
