@@ -4,100 +4,19 @@
 
 use std::time::Duration;
 
-use mobileuse_e2e::script::reply;
+use mobileuse_e2e::groceries::{groceries_notes, note_steps, run_task, INSTRUCTION};
 use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router};
 use mobileuse_protocol::{Role, TaskEvent, TaskEventKind};
 use mobileuse_test_support::{Script, ScriptEntry, ScriptedModel};
-use serde_json::json;
-
-const INSTRUCTION: &str = "Create a note titled Groceries with milk and eggs";
-
-/// The steps that create the note on the simulated phone: open Notes, new note, replace the
-/// pre-filled title, type the body, save, done.
-fn note_steps() -> Vec<ScriptEntry> {
-    vec![
-        reply(
-            "I need the Notes app.",
-            "Open the Notes app",
-            json!({"action": "open", "text": "Notes"}),
-        ),
-        reply(
-            "The + button makes a new note.",
-            "Tap the + button",
-            json!({"action": "click", "coordinate": [948, 2136]}),
-        ),
-        reply(
-            "Focus the title field.",
-            "Tap the title field",
-            json!({"action": "click", "coordinate": [540, 375]}),
-        ),
-        reply(
-            "The title holds 'Untitled'; clear it.",
-            "Clear the title",
-            json!({"action": "clear_text"}),
-        ),
-        reply(
-            "Type the title.",
-            "Type Groceries",
-            json!({"action": "type", "text": "Groceries"}),
-        ),
-        reply(
-            "Now the body.",
-            "Tap the note body",
-            json!({"action": "click", "coordinate": [540, 700]}),
-        ),
-        reply(
-            "Type the body.",
-            "Type the items",
-            json!({"action": "type", "text": "milk and eggs"}),
-        ),
-        reply(
-            "Save it.",
-            "Tap Save",
-            json!({"action": "click", "coordinate": [920, 160]}),
-        ),
-        reply(
-            "The note is saved.",
-            "Finish",
-            json!({"action": "terminate", "status": "success"}),
-        ),
-    ]
-}
 
 fn operator(router: &Router, model: &ScriptedModel, journal: &std::path::Path) -> Proc {
     spawn_operator(router, &model.base_url(), journal)
-}
-
-fn run_task(router: &Router, serial: &str) -> Proc {
-    Proc::spawn(
-        "mobileuse",
-        &[
-            "--connect",
-            &router.endpoint,
-            "run",
-            "--device",
-            serial,
-            "--max-steps",
-            "20",
-            INSTRUCTION,
-        ],
-    )
 }
 
 fn journal_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("mobileuse-e2e-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
-}
-
-fn groceries_notes(state: &serde_json::Value) -> Vec<serde_json::Value> {
-    state["notes"]
-        .as_array()
-        .expect("notes in the phone state")
-        .iter()
-        .filter(|n| n["title"].as_str().is_some_and(|t| t.contains("Groceries")))
-        .cloned()
-        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
