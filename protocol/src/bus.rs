@@ -334,8 +334,8 @@ impl Bus {
 
     /// Sends `request` to whoever serves `key` and waits at most `timeout` for the reply.
     /// When one role alone serves `key` ([`Keys::writer`]), a reply claiming another sender
-    /// role is dropped with a warning and the next reply awaited; if no other comes, the
-    /// error is [`QueryError::WrongSender`].
+    /// role is dropped (with a warning when another reply is returned) and the next reply
+    /// awaited; if no other comes, the error is [`QueryError::WrongSender`].
     pub async fn query<Req: Message, Rep: Message>(
         &self,
         key: &str,
@@ -401,12 +401,20 @@ impl Bus {
                     }
                 }
             };
+            // A dropped reply is logged when another answer is returned, and returned when it
+            // was the last word.
             match result {
                 Err(QueryError::WrongSender(wrong)) => {
-                    warn!(%key, "{wrong}");
-                    dropped = Some(wrong);
+                    if let Some(earlier) = dropped.replace(wrong) {
+                        warn!(%key, "{earlier}");
+                    }
                 }
-                other => return other,
+                other => {
+                    if let Some(earlier) = dropped.take() {
+                        warn!(%key, "{earlier}");
+                    }
+                    return other;
+                }
             }
         }
     }

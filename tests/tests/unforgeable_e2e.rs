@@ -3,17 +3,18 @@
 //! actions, and a fake `Finished` event does not end `mobileuse run`.
 //!
 //! These hold by design, not by access control: action ids carry a fresh random nonce each,
-//! the bridge binds an id to the sender that used it first, and `run` takes the result only
-//! from the operator that accepted the task, confirmed by asking that operator.
+//! the bridge binds an id to the sender that used it first, `run` takes the result only
+//! from the operator that accepted the task, confirmed by asking that operator, and a record
+//! or reply on a key that one role writes is dropped when it claims another role.
 
 use std::time::Duration;
 
 use mobileuse_e2e::groceries::{groceries_notes, note_steps, run_task};
 use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router};
 use mobileuse_protocol::{
-    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Bus, DeviceSerial, ErrorCode,
-    QueryError, Role, SettleOptions, StepExecution, StepRecord, TaskCounters, TaskEvent,
-    TaskEventKind, TaskId, TaskOutcome, TaskResult,
+    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Bus, DeviceInfo, DeviceSerial,
+    Envelope, ErrorCode, Heartbeat, QueryError, Role, ServiceError, SettleOptions, StepExecution,
+    StepRecord, TaskCounters, TaskEvent, TaskEventKind, TaskId, TaskOutcome, TaskResult,
 };
 use mobileuse_test_support::{Script, ScriptedModel};
 
@@ -331,4 +332,75 @@ async fn a_fake_finished_event_does_not_end_mobileuse_run() {
     assert_eq!(notes.len(), 1, "the real task made its note: {notes:?}");
     assert_eq!(notes[0]["body"], "milk and eggs");
     let _ = std::fs::remove_dir_all(&journal);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_record_or_reply_from_a_role_that_does_not_write_there_is_dropped() {
+    let router = Router::start().await;
+    let reader = router.client(Role::Cli, "reader").await;
+    let task = TaskId::new("task-roles").unwrap();
+    let events = reader
+        .subscribe::<TaskEvent>(&reader.keys().task_event(&task))
+        .await
+        .unwrap();
+    let forger = router.client(Role::ActionReflector, "ar-1").await;
+    let operator = router.client(Role::Operator, "op-1").await;
+    tokio::time::sleep(Duration::from_millis(300)).await; // subscription propagation
+    for (bus, step) in [(&forger, 1), (&operator, 2)] {
+        let event = TaskEvent {
+            task_id: task.clone(),
+            event: TaskEventKind::StepStarted { step },
+        };
+        within(
+            10,
+            "publish",
+            bus.publish(&bus.keys().task_event(&task), event),
+        )
+        .await
+        .unwrap();
+    }
+    let (_, first) = within(10, "an event", events.recv()).await.unwrap();
+    let first = first.unwrap();
+    assert_eq!(
+        first.sender.role,
+        Role::Operator,
+        "the reflector's event is dropped"
+    );
+    assert_eq!(first.body.event, TaskEventKind::StepStarted { step: 2 });
+
+    // A device key answered by something that is not a bridge.
+    let device = DeviceSerial::new("emulator-5554").unwrap();
+    let _fake = within(
+        10,
+        "serve",
+        forger.serve(
+            &forger.keys().device_info(&device),
+            |_: Envelope<Heartbeat>| async {
+                Err::<DeviceInfo, _>(ServiceError::new(ErrorCode::Unavailable, "not a bridge"))
+            },
+        ),
+    )
+    .await
+    .unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await; // queryable propagation
+    let reply = within(
+        10,
+        "query",
+        reader.query::<Heartbeat, DeviceInfo>(
+            &reader.keys().device_info(&device),
+            Heartbeat {
+                seq: 0,
+                note: "who is there".into(),
+            },
+            Duration::from_secs(3),
+        ),
+    )
+    .await;
+    match reply {
+        Err(QueryError::WrongSender(wrong)) => {
+            assert_eq!(wrong.expected, Role::DeviceBridge);
+            assert_eq!(wrong.sender.role, Role::ActionReflector);
+        }
+        other => panic!("a reply from a non-bridge must be dropped: {other:?}"),
+    }
 }
