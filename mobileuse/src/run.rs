@@ -201,7 +201,8 @@ async fn submit_and_follow(
     }
     info!(%task_id, %operator, %device, "task submitted");
     eprintln!("task {task_id} on {device}, run by {operator}");
-    let owner = Sender {
+    let mut operator = operator;
+    let mut owner = Sender {
         role: Role::Operator,
         instance: operator.clone(),
     };
@@ -220,6 +221,19 @@ async fn submit_and_follow(
     loop {
         tokio::select! {
             Some((_, Ok(env))) = events.recv() => {
+                // An operator restarted under another name resumes the task: follow it once
+                // it says so itself, on its own status key.
+                if let (TaskEventKind::Resumed { .. }, true) =
+                    (&env.body.event, env.sender.role == Role::Operator && env.sender != owner)
+                {
+                    let mut candidate = StatusWatch::new(bus, &env.sender.instance, &task_id);
+                    if let Some(TaskStatus::Running { .. }) = candidate.ask().await {
+                        info!(%task_id, from = %operator, to = %env.sender.instance, "the task moved to another operator");
+                        operator = env.sender.instance.clone();
+                        owner = env.sender.clone();
+                        status = candidate;
+                    }
+                }
                 if !sent_by(&owner, &env.sender, "task event") { continue; }
                 match env.body.event {
                     TaskEventKind::Finished { .. } => {
