@@ -18,6 +18,7 @@ use zenoh::query::{ConsolidationMode, QueryTarget};
 use crate::codec::{self, DecodeError, Envelope, Sender};
 use crate::ids::InstanceId;
 use crate::keys::{BadRoot, Keys};
+use crate::limits;
 use crate::messages::{ErrorCode, Message, ServiceError};
 use crate::role::Role;
 
@@ -368,10 +369,9 @@ impl Bus {
             );
         };
         match reply.result() {
-            Ok(sample) => Ok(codec::decode::<Rep>(&sample.payload().to_bytes())?),
+            Ok(sample) => Ok(decode_payload::<Rep>(sample.payload())?),
             Err(err) => {
-                let bytes = err.payload().to_bytes();
-                match codec::decode::<ServiceError>(&bytes) {
+                match decode_payload::<ServiceError>(err.payload()) {
                     Ok(env) => Err(QueryError::Service(env.body)),
                     // Zenoh itself answers a query that ran out of time with an error reply.
                     Err(_) if started.elapsed() + Duration::from_millis(50) >= timeout => {
@@ -380,16 +380,24 @@ impl Bus {
                             timeout_ms: timeout.as_millis() as u64,
                         })
                     }
-                    Err(_) => Err(QueryError::Bus(BusError::Zenoh(
-                        String::from_utf8_lossy(&bytes).into_owned(),
-                    ))),
+                    Err(_) => {
+                        // Zenoh's own error replies are short text; show no more than a line.
+                        let bytes = err.payload().to_bytes();
+                        let shown = &bytes[..bytes.len().min(512)];
+                        Err(QueryError::Bus(BusError::Zenoh(
+                            String::from_utf8_lossy(shown).into_owned(),
+                        )))
+                    }
                 }
             }
         }
     }
 
     /// Serves `Req -> Rep` queries on `key` until the returned [`Service`] is dropped. Each
-    /// query runs in its own task, so a slow request does not hold up the next.
+    /// query runs in its own task, so a slow request does not hold up the next. The handler
+    /// sees only requests within their limits ([`crate::limits`]): a payload over `Req`'s
+    /// byte limit is answered `BadRequest` before it is read, and one with a field over its
+    /// limit after it is decoded.
     pub async fn serve<Req, Rep, F, Fut>(&self, key: &str, handler: F) -> Result<Service, BusError>
     where
         Req: Message + Send + 'static,
@@ -427,16 +435,12 @@ impl Bus {
                 let sender = sender.clone();
                 tokio::spawn(async move {
                     let key = query.key_expr().as_str().to_owned();
-                    let payload = query.payload().map(|p| p.to_bytes().into_owned());
-                    let result = match payload.as_deref().map(codec::decode::<Req>) {
-                        Some(Ok(request)) => handler(key, request).await,
-                        Some(Err(e)) => {
-                            Err(ServiceError::new(ErrorCode::BadRequest, e.to_string()))
+                    let result = match read_request::<Req>(query.payload()).await {
+                        Ok(request) => handler(key, request).await,
+                        Err(error) => {
+                            warn!(%key, "refused a {} request: {}", Req::KIND, error.message);
+                            Err(error)
                         }
-                        None => Err(ServiceError::new(
-                            ErrorCode::BadRequest,
-                            format!("a {} query needs a payload", Req::KIND),
-                        )),
                     };
                     let sent = match result {
                         Ok(reply) => match codec::encode(&Envelope::new(sender, reply)) {
@@ -484,7 +488,7 @@ impl Bus {
         let collect = async {
             while let Ok(reply) = replies.recv_async().await {
                 if let Ok(sample) = reply.result() {
-                    match codec::decode::<Rep>(&sample.payload().to_bytes()) {
+                    match decode_payload::<Rep>(sample.payload()) {
                         Ok(env) => out.push(env),
                         Err(e) => warn!(key = %sample.key_expr(), "unreadable reply: {e}"),
                     }
@@ -494,6 +498,42 @@ impl Bus {
         let _ = tokio::time::timeout(timeout + Duration::from_millis(500), collect).await;
         Ok(out)
     }
+}
+
+/// Decodes a payload of type `T`, refusing one over `T`'s limit before it is copied or read.
+fn decode_payload<T: Message>(payload: &zenoh::bytes::ZBytes) -> Result<Envelope<T>, DecodeError> {
+    limits::check_size(T::KIND, payload.len())?;
+    codec::decode::<T>(&payload.to_bytes())
+}
+
+/// Payloads up to this size are decoded on the async worker; larger ones (a long history)
+/// on a blocking thread.
+const INLINE_DECODE_BYTES: usize = 64 * 1024;
+
+/// A served request: its size checked before anything is read, then decoded, then its field
+/// limits checked. Every refusal is a `BadRequest` that says the limit and what came.
+async fn read_request<Req: Message + Send + 'static>(
+    payload: Option<&zenoh::bytes::ZBytes>,
+) -> Result<Envelope<Req>, ServiceError> {
+    let bad = |message: String| ServiceError::new(ErrorCode::BadRequest, message);
+    let Some(payload) = payload else {
+        return Err(bad(format!("a {} query needs a payload", Req::KIND)));
+    };
+    limits::check_size(Req::KIND, payload.len()).map_err(|e| bad(e.to_string()))?;
+    let bytes = payload.to_bytes().into_owned();
+    let decoded = if bytes.len() <= INLINE_DECODE_BYTES {
+        codec::decode::<Req>(&bytes)
+    } else {
+        tokio::task::spawn_blocking(move || codec::decode::<Req>(&bytes))
+            .await
+            .map_err(|e| ServiceError::new(ErrorCode::Internal, format!("decoding stopped: {e}")))?
+    };
+    let request = decoded.map_err(|e| bad(e.to_string()))?;
+    request
+        .body
+        .check_fields()
+        .map_err(|e| bad(e.to_string()))?;
+    Ok(request)
 }
 
 /// A running queryable; dropping it stops serving.
@@ -516,11 +556,12 @@ pub struct Subscription<T> {
 
 impl<T: Message> Subscription<T> {
     /// The next message with its key; `None` when the subscription is closed. A message that
-    /// does not decode is returned as an error, so the caller can log it and go on.
+    /// does not decode, or is over `T`'s limit (then it is not read at all), is returned as
+    /// an error, so the caller can log it and go on.
     pub async fn recv(&self) -> Option<(String, Result<Envelope<T>, DecodeError>)> {
         let sample = self.inner.recv_async().await.ok()?;
         let key = sample.key_expr().as_str().to_owned();
-        Some((key, codec::decode::<T>(&sample.payload().to_bytes())))
+        Some((key, decode_payload::<T>(sample.payload())))
     }
 }
 
@@ -619,9 +660,14 @@ impl Watch {
         tokio::select! {
             sample = self.samples.recv_async() => {
                 let sample = sample.ok()?;
+                let payload = sample.payload();
+                let message = match limits::check_published_size(payload.len()) {
+                    Ok(()) => codec::decode_dynamic(&payload.to_bytes()),
+                    Err(e) => Err(DecodeError::TooLarge(e)),
+                };
                 Some(BusEvent::Message {
                     key: sample.key_expr().as_str().to_owned(),
-                    message: codec::decode_dynamic(&sample.payload().to_bytes()),
+                    message,
                 })
             }
             token = self.tokens.recv_async() => {

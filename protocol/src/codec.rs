@@ -3,8 +3,9 @@
 //! Every payload on the bus is one [`Envelope`] encoded as a MessagePack map with named
 //! fields (`rmp_serde::to_vec_named`), so any language with a MessagePack library reads it by
 //! field name. Decoding is strict: the bytes must be exactly one envelope, of a major schema
-//! version we speak, whose `kind` is the expected message type. Unknown fields are ignored,
-//! so a newer *minor* version that adds fields is still read.
+//! version we speak, whose `kind` is the expected message type, and no larger than that
+//! kind's limit in [`crate::limits`] (checked before a byte is read). Unknown fields are
+//! ignored, so a newer *minor* version that adds fields is still read.
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -96,6 +97,9 @@ pub enum DecodeError {
     },
     #[error("{trailing} unexpected bytes after the envelope")]
     TrailingBytes { trailing: usize },
+    /// Over the kind's byte limit; nothing of it was read.
+    #[error(transparent)]
+    TooLarge(#[from] crate::limits::LimitError),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -141,8 +145,10 @@ pub fn decode_header(bytes: &[u8]) -> Result<EnvelopeHeader, DecodeError> {
     Ok(header)
 }
 
-/// Decodes an envelope of message type `T`. Never panics, whatever the bytes.
+/// Decodes an envelope of message type `T`. Never panics, whatever the bytes; bytes over
+/// `T`'s limit ([`crate::limits`]) are refused without being read.
 pub fn decode<T: Message>(bytes: &[u8]) -> Result<Envelope<T>, DecodeError> {
+    crate::limits::check_size(T::KIND, bytes.len())?;
     let header = decode_header(bytes)?;
     if header.kind != T::KIND {
         return Err(DecodeError::WrongKind {
@@ -165,8 +171,11 @@ pub struct DynamicEnvelope {
     pub body: serde_json::Value,
 }
 
-/// Decodes any envelope, keeping the body as JSON-like data.
+/// Decodes any envelope, keeping the body as JSON-like data. Its kind is not known before
+/// decoding, so bytes over the largest published message ([`crate::limits::MAX_PUBLISHED_BYTES`])
+/// are refused unread.
 pub fn decode_dynamic(bytes: &[u8]) -> Result<DynamicEnvelope, DecodeError> {
+    crate::limits::check_published_size(bytes.len())?;
     let header = decode_header(bytes)?;
     #[derive(Deserialize)]
     struct BodyOnly {
@@ -320,6 +329,28 @@ mod tests {
         assert_eq!(dynamic.kind, "device.frame");
         assert_eq!(dynamic.body["bytes"]["bytes"], 4);
         assert_eq!(dynamic.body["meta"]["width"], 2);
+    }
+
+    #[test]
+    fn oversized_bytes_are_refused_unread() {
+        // Not even MessagePack: had it been read, this would be `Malformed`.
+        let limit = crate::limits::max_bytes::<Heartbeat>();
+        let garbage = vec![0xc1u8; limit + 1];
+        let err = decode::<Heartbeat>(&garbage).unwrap_err();
+        assert!(
+            matches!(err, DecodeError::TooLarge(_)),
+            "{err}: the payload was read"
+        );
+        assert!(err.to_string().contains(&format!("at most {limit} bytes")));
+        assert!(matches!(
+            decode_dynamic(&vec![0xc1u8; crate::limits::MAX_PUBLISHED_BYTES + 1]),
+            Err(DecodeError::TooLarge(_))
+        ));
+        // At the limit it is read (and found malformed).
+        assert!(matches!(
+            decode::<Heartbeat>(&garbage[..limit]),
+            Err(DecodeError::Malformed(_))
+        ));
     }
 
     proptest! {

@@ -5,6 +5,8 @@
 //! - [`messages`]: every message type of every role, and the [`Message`] trait.
 //! - [`codec`]: the envelope and the only MessagePack code in the workspace.
 //! - [`keys`]: one function per key expression.
+//! - [`limits`]: the byte limit of every message kind (checked before decoding) and the
+//!   field limits of requests.
 //! - [`bus`]: shared bus flags, opening a Zenoh session, typed publish/subscribe/query/serve.
 //! - [`pool`]: worker pools over liveliness, for services that scale out.
 //!
@@ -14,6 +16,7 @@ pub mod bus;
 pub mod codec;
 pub mod ids;
 pub mod keys;
+pub mod limits;
 pub mod messages;
 pub mod pool;
 pub mod role;
@@ -26,6 +29,7 @@ pub use bus::{
 pub use codec::{decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender};
 pub use ids::{ActionId, DeviceSerial, FrameId, IdError, InstanceId, KnowledgeId, TaskId};
 pub use keys::Keys;
+pub use limits::LimitError;
 pub use messages::*;
 pub use pool::{PoolError, Served, WorkerPool};
 pub use role::Role;

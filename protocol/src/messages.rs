@@ -12,8 +12,9 @@ use crate::ids::{ActionId, DeviceSerial, FrameId, InstanceId, KnowledgeId, TaskI
 use crate::role::Role;
 
 /// Implemented by every type that travels on the bus as an envelope body. `KIND` names the
-/// type on the wire so a decoder can refuse a body of the wrong type.
-pub trait Message: Serialize + for<'de> Deserialize<'de> {
+/// type on the wire so a decoder can refuse a body of the wrong type. Every kind also has a
+/// byte limit and field limits in [`crate::limits`].
+pub trait Message: Serialize + for<'de> Deserialize<'de> + crate::limits::FieldLimits {
     const KIND: &'static str;
 }
 
