@@ -3,7 +3,8 @@
 //! - [`CommonArgs`]: the flags every process takes (bus flags, `--instance`, `--config`,
 //!   `--log-json`, `--print-config`) and the TOML file behind them.
 //! - [`telemetry::init`]: the one tracing setup.
-//! - [`shutdown::signal`]: resolves on SIGTERM or Ctrl-C.
+//! - [`shutdown::Shutdown`]: SIGTERM/Ctrl-C read on a thread of its own; a second signal
+//!   exits at once, and a role process exits within [`EXIT_GRACE`] of the first.
 //! - [`process`]: signals for child processes (used by `mobileuse up` and the tests).
 //! - [`start`]: the shared start of a role process: trace, resolve, open the bus, declare
 //!   liveliness, then hand over to the role's `run`.
@@ -133,8 +134,14 @@ pub fn default_instance(role: Role) -> InstanceId {
         .unwrap_or_else(|_| InstanceId::random())
 }
 
+/// How long after SIGTERM a role process may take to stop: work still running then (a
+/// blocking task the runtime would wait for) is abandoned. Under the 2 s every binary
+/// promises (ARCHITECTURE.md, "Invariants").
+pub const EXIT_GRACE: std::time::Duration = std::time::Duration::from_millis(1500);
+
 /// The shared start of every role process: tracing, configuration, the bus (retried until the
 /// router answers, abandoned on shutdown), the liveliness token; then `run` until it returns.
+/// The process exits within [`EXIT_GRACE`] of SIGTERM, whatever `run` still has in hand.
 /// `resolve_role` turns the common settings into the role's own config; `print` renders that
 /// config for `--print-config` (secrets masked).
 pub async fn start<C, R, F, Fut>(
@@ -157,6 +164,7 @@ where
         return Ok(());
     }
     let shutdown = shutdown::Shutdown::new();
+    shutdown.exit_within(EXIT_GRACE);
     let bus = tokio::select! {
         bus = Bus::open(&common.bus, role, common.instance.clone()) => bus?,
         () = shutdown.wait() => {
