@@ -142,12 +142,20 @@ const STOPWORDS: &[&str] = &[
     "called", "named", "new", "set", "make", "open", "app", "all", "into", "up",
 ];
 
+/// The most distinct words a search matches on. An instruction is a sentence or two; a
+/// longer text adds little to the ranking, and each word costs FTS5 a term lookup.
+pub const MAX_MATCH_WORDS: usize = 64;
+
 /// An FTS5 query matching any meaningful word of `text` (each word quoted, so nothing in
-/// it is FTS syntax); `None` when no word is left.
+/// it is FTS syntax), each word once and at most [`MAX_MATCH_WORDS`] of them, in order;
+/// `None` when no word is left.
 fn match_expression(text: &str) -> Option<String> {
+    let mut seen = std::collections::HashSet::new();
     let words: Vec<String> = apps::tokens(text)
         .into_iter()
         .filter(|t| t.len() > 1 && !STOPWORDS.contains(&t.as_str()))
+        .filter(|t| seen.insert(t.clone()))
+        .take(MAX_MATCH_WORDS)
         .map(|t| format!("\"{t}\""))
         .collect();
     (!words.is_empty()).then(|| words.join(" OR "))
@@ -670,6 +678,39 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         dir.join("knowledge.sqlite")
+    }
+
+    #[test]
+    fn the_longest_instruction_is_searched_quickly() {
+        let path = temp_path("long");
+        let mut store = KnowledgeStore::open(&path).unwrap();
+        for i in 0..50 {
+            store
+                .add("Notes", &format!("Tip {i}: word{i} is in the menu"), None)
+                .unwrap();
+        }
+        // As long as a KnowledgeQuery may carry, every word different.
+        let mut instruction = String::from("create a note with word7 ");
+        let mut i = 0;
+        while instruction.len() < mobileuse_protocol::limits::MAX_INSTRUCTION_CHARS - 16 {
+            instruction.push_str(&format!("filler{i} "));
+            i += 1;
+        }
+        assert!(
+            match_expression(&instruction)
+                .unwrap()
+                .matches(" OR ")
+                .count()
+                < MAX_MATCH_WORDS
+        );
+        let started = std::time::Instant::now();
+        let found = store.search(&instruction, None, 5).unwrap();
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(1),
+            "{:?}",
+            started.elapsed()
+        );
+        assert!(found[0].item.text.contains("word7"), "{found:?}");
     }
 
     #[test]
