@@ -504,7 +504,16 @@ impl Device {
             _ => 0,
         };
         let settle_ms = request.settle.max_ms.min(self.config.settle_limit_ms);
-        let deadline_ms = self.config.action_timeout_ms + settle_ms + wait_ms;
+        // Every further adb request of a long text gets a command timeout of its own.
+        let extra_requests = match &request.action {
+            Action::Type { text } => text::request_count(text).saturating_sub(1),
+            _ => 0,
+        };
+        let extra_ms = u32::try_from(extra_requests)
+            .unwrap_or(u32::MAX)
+            .saturating_mul(self.config.adb_command_timeout_ms);
+        let deadline_ms =
+            (self.config.action_timeout_ms + settle_ms + wait_ms).saturating_add(extra_ms);
         let started = Instant::now();
         let work = async {
             self.perform(&request.action).await?;
@@ -583,11 +592,13 @@ impl Device {
                     .await?;
             }
             Action::Type { text } => {
+                // A long text takes several adb requests, one after the other.
                 if text::is_plain_ascii(text) {
-                    let line = text::input_text_commands(text).join(" && ");
-                    self.shell_ok(&line).await?;
+                    for line in text::input_text_lines(text) {
+                        self.shell_ok(&line).await?;
+                    }
                 } else {
-                    self.with_adb_keyboard(text, &text::adb_keyboard_broadcast(text))
+                    self.with_adb_keyboard(text, &text::adb_keyboard_broadcasts(text))
                         .await?;
                 }
             }
@@ -658,9 +669,9 @@ impl Device {
         Ok(())
     }
 
-    /// Runs `command` (an ADB keyboard broadcast) with the ADB keyboard as the input method,
-    /// then gives the user's keyboard back.
-    async fn with_adb_keyboard(&self, text: &str, command: &str) -> Result<(), BridgeError> {
+    /// Runs `commands` (ADB keyboard broadcasts, in order) with the ADB keyboard as the
+    /// input method, then gives the user's keyboard back.
+    async fn with_adb_keyboard(&self, text: &str, commands: &[String]) -> Result<(), BridgeError> {
         let installed = self.shell_ok("ime list -a -s").await?;
         if !installed
             .lines()
@@ -699,7 +710,13 @@ impl Device {
                 tokio::time::sleep(Duration::from_millis(100)).await;
             }
         }
-        let result = self.shell_ok(command).await.map(|_| ());
+        let mut result = Ok(());
+        for command in commands {
+            result = self.shell_ok(command).await.map(|_| ());
+            if result.is_err() {
+                break;
+            }
+        }
         // Restore whatever happened above.
         if previous != text::ADB_KEYBOARD_IME && !previous.is_empty() && previous != "null" {
             if let Err(e) = self.shell_ok(&format!("ime set {previous}")).await {

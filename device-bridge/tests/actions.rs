@@ -370,3 +370,75 @@ async fn control_characters_are_rejected_before_the_phone_is_touched() {
     rig.stop().await;
     phone.shutdown().await;
 }
+
+/// A `type` text longer than one adb request carries is split, not refused: 3,000 characters
+/// of shell-special text, the longest text an action may hold (16,384 quotes, whose escaped
+/// form alone is over the adb server's 65,535-byte request limit), and
+/// non-ASCII text through several ADB keyboard broadcasts all arrive whole.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_long_text_takes_several_requests_and_arrives_whole() {
+    let phone = common::phone().await;
+    let serial = phone.serial();
+    let rig = Rig::start("actest3", &[&phone], |_| {}).await;
+    let open = Action::Open {
+        text: "notes".into(),
+    };
+    assert_executed(&rig.act(&serial, open).await);
+    // Each view is looked up on the screen the previous action left.
+    for id in ["fab", "body_input"] {
+        let click = Action::Click {
+            coordinate: center_of(&phone, id),
+        };
+        assert_executed(&rig.act(&serial, click).await);
+    }
+    let piece = r#"it's 100%sure: milk & eggs; "bread" $5 (x2) `now` \ a|b <c> *g? ~h #i !j "#;
+    let long: String = piece.chars().cycle().take(3000).collect();
+    assert_executed(&rig.act(&serial, Action::Type { text: long.clone() }).await);
+    assert_eq!(
+        phone.state().ui.note_body,
+        long,
+        "3,000 characters arrive unchanged"
+    );
+
+    assert_executed(&rig.act(&serial, Action::ClearText).await);
+    // 16,384 quotes are 65,536 bytes escaped: no single adb request could carry them.
+    let quotes: String = "'".repeat(mobileuse_protocol::limits::MAX_TYPE_TEXT_CHARS);
+    assert_executed(
+        &rig.act(
+            &serial,
+            Action::Type {
+                text: quotes.clone(),
+            },
+        )
+        .await,
+    );
+    assert_eq!(
+        phone.state().ui.note_body,
+        quotes,
+        "the longest text arrives unchanged"
+    );
+
+    assert_executed(&rig.act(&serial, Action::ClearText).await);
+    let chinese: String = "牛奶和鸡蛋, 2 apples; "
+        .chars()
+        .cycle()
+        .take(2000)
+        .collect();
+    assert_executed(
+        &rig.act(
+            &serial,
+            Action::Type {
+                text: chinese.clone(),
+            },
+        )
+        .await,
+    );
+    let state = phone.state();
+    assert_eq!(
+        state.ui.note_body, chinese,
+        "non-ASCII text arrives unchanged"
+    );
+    assert_eq!(state.ime.current, LATIN, "the user's keyboard is back");
+    rig.stop().await;
+    phone.shutdown().await;
+}
