@@ -217,8 +217,9 @@ async fn a_busy_role_still_stops_within_2_s_of_sigterm() {
         for seq in 0..requests {
             let client = client.clone();
             let key = key.clone();
+            // Until the router knows the new queryable, a query finds nothing: try again.
             tokio::spawn(async move {
-                let _ = client
+                while let Err(QueryError::NoService { .. }) = client
                     .query::<Heartbeat, Heartbeat>(
                         &key,
                         Heartbeat {
@@ -227,7 +228,10 @@ async fn a_busy_role_still_stops_within_2_s_of_sigterm() {
                         },
                         Duration::from_secs(40),
                     )
-                    .await;
+                    .await
+                {
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                }
             });
         }
         echo.wait_for_line(
