@@ -5,6 +5,8 @@
 //! - [`messages`]: every message type of every role, and the [`Message`] trait.
 //! - [`codec`]: the envelope and the only MessagePack code in the workspace.
 //! - [`keys`]: one function per key expression.
+//! - [`limits`]: the byte limit of every message kind (checked before decoding) and the
+//!   field limits of requests.
 //! - [`bus`]: shared bus flags, opening a Zenoh session, typed publish/subscribe/query/serve.
 //! - [`pool`]: worker pools over liveliness, for services that scale out.
 //! - [`acl`]: who may do what on the bus, the table the router's access-control list is
@@ -17,6 +19,7 @@ pub mod bus;
 pub mod codec;
 pub mod ids;
 pub mod keys;
+pub mod limits;
 pub mod messages;
 pub mod pool;
 pub mod role;
@@ -32,6 +35,7 @@ pub use codec::{
 };
 pub use ids::{ActionId, DeviceSerial, FrameId, IdError, InstanceId, KnowledgeId, TaskId};
 pub use keys::Keys;
+pub use limits::LimitError;
 pub use messages::*;
 pub use pool::{PoolError, Served, WorkerPool};
 pub use role::Role;
