@@ -381,8 +381,12 @@ mod tests {
         for kind in IdentityKind::ALL {
             for role in Role::ALL {
                 let key = format!("mobileuse/svc/{role}/x");
+                // A bridge serves `device/**`, not a `svc/` key of its own.
                 let own = kind.role() == role
-                    && !matches!(kind, IdentityKind::Admin | IdentityKind::Monitor);
+                    && !matches!(
+                        kind,
+                        IdentityKind::Admin | IdentityKind::Monitor | IdentityKind::DeviceBridge
+                    );
                 assert_eq!(can(kind, Access::Serve, &key), own, "{kind} serving {role}");
             }
             for role in Role::ALL {

@@ -86,7 +86,9 @@ async fn serve_counted(
         })
         .await
         .unwrap();
+    // knowledge/** is written by the knowledge role only: replies from anyone else are dropped.
     let knowledge = server
+        .as_role(Role::Knowledge)
         .serve(&knowledge_key, move |_: Envelope<KnowledgeQuery>| {
             calls.fetch_add(1, Ordering::SeqCst);
             async move { Ok(KnowledgeReply { items: Vec::new() }) }
