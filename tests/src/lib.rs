@@ -317,6 +317,31 @@ impl Drop for AdbServer {
     }
 }
 
+/// Waits (60 s at most) until a bridge answers for the phone `serial` on `bus`.
+pub async fn wait_for_device(bus: &Bus, serial: &str) {
+    let device = mobileuse_protocol::DeviceSerial::new(serial).unwrap();
+    let key = bus.keys().device_info(&device);
+    within(60, "the bridge serving the phone", async {
+        loop {
+            let info = bus
+                .query::<mobileuse_protocol::Heartbeat, mobileuse_protocol::DeviceInfo>(
+                    &key,
+                    mobileuse_protocol::Heartbeat {
+                        seq: 0,
+                        note: "test".into(),
+                    },
+                    Duration::from_secs(2),
+                )
+                .await;
+            if info.is_ok() {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    })
+    .await;
+}
+
 /// A simulated phone process behind a private adb server, and a device bridge serving it.
 pub struct PhoneRig {
     pub adb: AdbServer,
@@ -344,28 +369,7 @@ impl PhoneRig {
                 &serial,
             ],
         );
-        let device = mobileuse_protocol::DeviceSerial::new(serial.clone()).unwrap();
-        let key = router.bus.keys().device_info(&device);
-        within(60, "the bridge serving the simulated phone", async {
-            loop {
-                let info = router
-                    .bus
-                    .query::<mobileuse_protocol::Heartbeat, mobileuse_protocol::DeviceInfo>(
-                        &key,
-                        mobileuse_protocol::Heartbeat {
-                            seq: 0,
-                            note: "test".into(),
-                        },
-                        Duration::from_secs(2),
-                    )
-                    .await;
-                if info.is_ok() {
-                    break;
-                }
-                tokio::time::sleep(Duration::from_millis(200)).await;
-            }
-        })
-        .await;
+        wait_for_device(&router.bus, &serial).await;
         PhoneRig {
             adb,
             serial,

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use mobileuse_e2e::{bin, free_port, within, AdbServer, Proc};
+use mobileuse_e2e::{bin, free_port, wait_for_device, within, AdbServer, Proc};
 use mobileuse_protocol::{
     Action, ActionOutcome, ActionRequest, Bus, BusArgs, DeviceSerial, InstanceId, Role,
     StepExecution, StepRecord, TaskCounters, TaskEvent, TaskEventKind, TaskOutcome, TaskResult,
@@ -50,6 +50,18 @@ async fn phone_state(adb: &AdbServer, serial: &str) -> serde_json::Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("simctl state ({e}): {text}"))
 }
 
+/// `mobileuse secure init DIR --port PORT`, which must succeed.
+fn secure_init(dir: &Path, port: u16) -> std::process::Output {
+    let init = std::process::Command::new(bin("mobileuse"))
+        .args(["secure", "init"])
+        .arg(dir)
+        .args(["--port", &port.to_string()])
+        .output()
+        .expect("mobileuse secure init runs");
+    assert!(init.status.success(), "secure init: {init:?}");
+    init
+}
+
 fn forged_result() -> TaskResult {
     TaskResult {
         outcome: TaskOutcome::Failure,
@@ -64,13 +76,7 @@ fn forged_result() -> TaskResult {
 async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives_the_phone() {
     let dir = temp_dir("secure");
     let port = free_port();
-    let init = std::process::Command::new(bin("mobileuse"))
-        .args(["secure", "init"])
-        .arg(&dir)
-        .args(["--port", &port.to_string()])
-        .output()
-        .expect("mobileuse secure init runs");
-    assert!(init.status.success(), "secure init: {init:?}");
+    let init = secure_init(&dir, port);
     let printed = String::from_utf8_lossy(&init.stdout);
     assert!(!printed.contains("PRIVATE KEY"), "keys are never printed");
 
@@ -128,27 +134,9 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
     let monitor_bus = open_as(&dir, "monitor", Role::Operator).await;
     let reflector = open_as(&dir, "action-reflector", Role::Operator).await;
 
-    // The phone is served: wait until the bridge publishes it (admin may query info).
+    // The phone is served: wait until the bridge answers for it (admin may query info).
+    wait_for_device(&admin, &serial).await;
     let device = DeviceSerial::new(serial.clone()).unwrap();
-    within(60, "the bridge serving the phone", async {
-        loop {
-            let info = admin
-                .query::<mobileuse_protocol::Heartbeat, mobileuse_protocol::DeviceInfo>(
-                    &admin.keys().device_info(&device),
-                    mobileuse_protocol::Heartbeat {
-                        seq: 0,
-                        note: "test".into(),
-                    },
-                    Duration::from_secs(2),
-                )
-                .await;
-            if info.is_ok() {
-                break;
-            }
-            tokio::time::sleep(Duration::from_millis(300)).await;
-        }
-    })
-    .await;
 
     let mut run = Proc::spawn(
         "mobileuse",
@@ -318,13 +306,7 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
 async fn up_names_the_role_whose_identity_the_router_refuses() {
     let dir = temp_dir("secure-refused");
     let port = free_port();
-    let init = std::process::Command::new(bin("mobileuse"))
-        .args(["secure", "init"])
-        .arg(&dir)
-        .args(["--port", &port.to_string()])
-        .output()
-        .expect("mobileuse secure init runs");
-    assert!(init.status.success(), "secure init: {init:?}");
+    secure_init(&dir, port);
     // The progressor's password no longer matches the router's dictionary.
     let file = identity(&dir, "progressor").join("identity.toml");
     let text = std::fs::read_to_string(&file).unwrap();
