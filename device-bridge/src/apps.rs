@@ -8,63 +8,8 @@
 //! word that contains the name, and a fuzzy match by edit distance. When nothing is close
 //! enough it fails with the closest labels, so the model can try again.
 
+use mobileuse_protocol::apps::{self, KNOWN_APPS};
 use mobileuse_protocol::AppInfo;
-
-/// `(package, label, aliases)` of apps found on many phones.
-#[rustfmt::skip]
-const COMMON_APPS: &[(&str, &str, &[&str])] = &[
-    ("com.android.chrome", "Chrome", &["google chrome", "browser", "web browser", "internet"]),
-    ("com.android.settings", "Settings", &["system settings", "preferences"]),
-    ("com.android.contacts", "Contacts", &["people", "address book", "phonebook"]),
-    ("com.google.android.contacts", "Contacts", &["people", "address book", "google contacts"]),
-    ("com.android.deskclock", "Clock", &["alarm", "alarms", "timer", "stopwatch", "desk clock"]),
-    ("com.google.android.deskclock", "Clock", &["alarm", "alarms", "timer", "stopwatch"]),
-    ("com.android.calculator2", "Calculator", &["calc"]),
-    ("com.google.android.calculator", "Calculator", &["calc"]),
-    ("com.android.dialer", "Phone", &["dialer", "call", "phone app"]),
-    ("com.google.android.dialer", "Phone", &["dialer", "call"]),
-    ("com.android.camera2", "Camera", &["take photo"]),
-    ("com.google.android.GoogleCamera", "Camera", &[]),
-    ("com.google.android.apps.messaging", "Messages", &["sms", "text messages", "messaging", "google messages"]),
-    ("com.android.messaging", "Messages", &["sms", "messaging"]),
-    ("com.google.android.gm", "Gmail", &["email", "mail", "google mail"]),
-    ("com.google.android.apps.maps", "Maps", &["google maps", "navigation"]),
-    ("com.google.android.apps.photos", "Photos", &["google photos", "gallery", "pictures"]),
-    ("com.android.gallery3d", "Gallery", &["photos", "pictures"]),
-    ("com.android.vending", "Play Store", &["google play", "play", "app store", "store"]),
-    ("com.google.android.calendar", "Calendar", &["google calendar", "agenda"]),
-    ("com.android.calendar", "Calendar", &["agenda"]),
-    ("com.google.android.youtube", "YouTube", &["you tube", "videos"]),
-    ("com.google.android.documentsui", "Files", &["file manager", "files by google", "downloads"]),
-    ("com.google.android.apps.nbu.files", "Files", &["files by google", "file manager"]),
-    ("com.google.android.apps.docs", "Drive", &["google drive"]),
-    ("com.google.android.keep", "Keep Notes", &["keep", "google keep", "notes"]),
-    ("com.google.android.apps.tasks", "Tasks", &["google tasks", "to do"]),
-    ("com.google.android.googlequicksearchbox", "Google", &["google search", "search"]),
-    ("com.google.android.apps.recorder", "Recorder", &["voice recorder", "audio recorder"]),
-    ("com.android.soundrecorder", "Sound Recorder", &["recorder", "voice recorder"]),
-    ("com.spotify.music", "Spotify", &["music"]),
-    ("com.whatsapp", "WhatsApp", &["whats app"]),
-    ("org.telegram.messenger", "Telegram", &[]),
-    ("com.facebook.katana", "Facebook", &["fb"]),
-    ("com.instagram.android", "Instagram", &["insta"]),
-    ("com.twitter.android", "X", &["twitter"]),
-    ("com.tencent.mm", "WeChat", &["weixin", "微信"]),
-    ("com.eg.android.AlipayGphone", "Alipay", &["支付宝"]),
-    ("com.android.launcher3", "Pixel Launcher", &["launcher", "home screen"]),
-    ("org.mozilla.firefox", "Firefox", &["browser"]),
-    ("com.simphone.notes", "Notes", &["note", "notepad", "memo"]),
-    ("net.osmand", "OsmAnd", &["maps", "offline maps"]),
-    ("com.simplemobiletools.gallery.pro", "Simple Gallery Pro", &["gallery"]),
-    ("com.flauschcode.broccoli", "Broccoli", &["recipes", "recipe app"]),
-    ("org.tasks", "Tasks", &["to do", "todo"]),
-    ("com.arduia.expense", "Pro Expense", &["expense", "expenses"]),
-    ("net.gsantner.markor", "Markor", &["markdown", "notes"]),
-    ("code.name.monkey.retromusic", "Retro Music", &["music player", "music"]),
-    ("com.simplemobiletools.calendar.pro", "Simple Calendar Pro", &["calendar"]),
-    ("com.simplemobiletools.smsmessenger", "Simple SMS Messenger", &["sms"]),
-    ("com.dimowner.audiorecorder", "Audio Recorder", &["recorder"]),
-];
 
 /// Package-name words that say nothing about the app.
 const FILLER_WORDS: &[&str] = &[
@@ -74,8 +19,8 @@ const FILLER_WORDS: &[&str] = &[
 
 /// The label of an installed package: from the common table, else from its package name.
 pub fn label_for(package: &str) -> String {
-    if let Some((_, label, _)) = COMMON_APPS.iter().find(|(p, _, _)| *p == package) {
-        return (*label).to_owned();
+    if let Some(known) = apps::by_package(package) {
+        return known.label.to_owned();
     }
     let word = package
         .rsplit('.')
@@ -96,30 +41,10 @@ pub fn normalize(text: &str) -> String {
         .collect()
 }
 
-/// Levenshtein distance over characters.
-pub fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.iter().enumerate() {
-        cur[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let cost = usize::from(ca != cb);
-            cur[j + 1] = (prev[j] + cost).min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
-    }
-    prev[b.len()]
-}
-
-/// Similarity in 0..=1 (1 is equal).
+/// Similarity in 0..=1 (1 is equal): one minus the Levenshtein distance over characters,
+/// divided by the longer length.
 fn similarity(a: &str, b: &str) -> f64 {
-    let longest = a.chars().count().max(b.chars().count());
-    if longest == 0 {
-        return 1.0;
-    }
-    1.0 - edit_distance(a, b) as f64 / longest as f64
+    strsim::normalized_levenshtein(a, b)
 }
 
 /// Why no app was found.
@@ -155,9 +80,12 @@ pub fn resolve<'a>(apps: &'a [AppInfo], name: &str) -> Result<&'a AppInfo, Resol
         return Ok(app);
     }
     // 3. An alias of a common app that is installed.
-    for (package, _, aliases) in COMMON_APPS {
-        if aliases.iter().any(|alias| normalize(alias) == wanted) {
-            if let Some(app) = launchable.iter().find(|a| a.package == *package) {
+    for known in KNOWN_APPS {
+        if known.aliases.iter().any(|alias| normalize(alias) == wanted) {
+            if let Some(app) = launchable
+                .iter()
+                .find(|a| known.packages.contains(&a.package.as_str()))
+            {
                 return Ok(app);
             }
         }
@@ -188,8 +116,8 @@ pub fn resolve<'a>(apps: &'a [AppInfo], name: &str) -> Result<&'a AppInfo, Resol
         .iter()
         .map(|a| {
             let mut best = similarity(&wanted, &normalize(&label(a)));
-            if let Some((_, _, aliases)) = COMMON_APPS.iter().find(|(p, _, _)| *p == a.package) {
-                for alias in *aliases {
+            if let Some(known) = apps::by_package(&a.package) {
+                for alias in known.aliases {
                     best = best.max(similarity(&wanted, &normalize(alias)));
                 }
             }
@@ -280,9 +208,10 @@ mod tests {
     }
 
     #[test]
-    fn edit_distance_works() {
-        assert_eq!(edit_distance("kitten", "sitting"), 3);
-        assert_eq!(edit_distance("", "abc"), 3);
-        assert_eq!(edit_distance("同", "同"), 0);
+    fn similarity_is_over_characters() {
+        assert!((similarity("kitten", "sitting") - (1.0 - 3.0 / 7.0)).abs() < 1e-9);
+        assert_eq!(similarity("", ""), 1.0);
+        assert_eq!(similarity("同", "同"), 1.0);
+        assert_eq!(similarity("", "abc"), 0.0);
     }
 }

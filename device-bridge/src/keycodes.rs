@@ -68,7 +68,7 @@ pub fn parse_key(name: &str) -> Result<u32, UnknownKey> {
     }
     let mut scored: Vec<(usize, &str)> = KEYS
         .iter()
-        .map(|(n, _)| (crate::apps::edit_distance(bare, n), *n))
+        .map(|(n, _)| (strsim::levenshtein(bare, n), *n))
         .collect();
     scored.sort();
     let suggestions = scored

@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 
 use common::{assert_executed, center_of, within, Rig, STEP};
 use mobileuse_protocol::{
-    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Bus, DeviceSerial, ErrorCode,
-    InstanceId, QueryError, Role, Sender, SettleOptions, SystemButton,
+    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Bus, Device, DeviceSerial,
+    ErrorCode, InstanceId, QueryError, Role, Sender, SettleOptions, SystemButton,
 };
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
@@ -200,18 +200,22 @@ async fn a_phone_dropped_mid_action_fails_in_time_and_comes_back() {
     );
 
     // adb connect again (the bridge keeps trying) and the phone is served again.
+    // While it is away its queryables are gone too: "nothing serves" means not back yet.
     within("phone back", Duration::from_secs(60), async {
+        let device = Device::new(&rig.bus, DeviceSerial::new(serial.as_str()).unwrap());
         loop {
-            let o = rig
-                .act(
-                    &serial,
-                    Action::SystemButton {
-                        button: SystemButton::Home,
-                    },
-                )
-                .await;
-            if o.status == ActionStatus::Executed {
-                break;
+            let home = Action::SystemButton {
+                button: SystemButton::Home,
+            };
+            let settle = SettleOptions {
+                max_ms: 2000,
+                interval_ms: 60,
+            };
+            match device.act(ActionId::random(), home, settle).await {
+                Ok(o) if o.status == ActionStatus::Executed => break,
+                Ok(_) => {}
+                Err(e) if e.is_transport() => {}
+                Err(e) => panic!("act reply: {e}"),
             }
             tokio::time::sleep(Duration::from_millis(200)).await;
         }

@@ -1,75 +1,18 @@
-//! Which app an instruction is about: the alias table ("alarm" -> Clock, "note" -> Notes,
-//! "wifi" -> Settings, ...) and the text normalization the store shares.
+//! Which app an instruction is about ("alarm" -> Clock, "note" -> Notes, "wifi" -> Settings,
+//! ...), from the keywords of `protocol::apps`, and the text normalization the store shares.
 
-/// Words and phrases that imply an app, matched on whole normalized tokens (a phrase on
-/// consecutive tokens). Plural `s` is stripped before matching, so "alarms" is "alarm".
-const ALIASES: &[(&str, &[&str])] = &[
-    (
-        "Clock",
-        &[
-            "clock",
-            "alarm",
-            "timer",
-            "stopwatch",
-            "wake me",
-            "bedtime",
-            "deskclock",
-        ],
-    ),
-    ("Notes", &["note", "notes", "memo", "jot", "notepad"]),
-    (
-        "Settings",
-        &[
-            "setting",
-            "wifi",
-            "wi fi",
-            "bluetooth",
-            "airplane",
-            "flight mode",
-            "brightness",
-            "dark mode",
-            "display",
-        ],
-    ),
-    ("Contacts", &["contact", "address book", "people"]),
-    (
-        "Calendar",
-        &["calendar", "event", "meeting", "appointment", "schedule"],
-    ),
-    (
-        "Calculator",
-        &[
-            "calculator",
-            "calculate",
-            "multiply",
-            "divide",
-            "sum of",
-            "square root",
-            "percent",
-        ],
-    ),
-    (
-        "Chrome",
-        &[
-            "chrome", "browser", "website", "web page", "url", "bookmark",
-        ],
-    ),
-    ("Gmail", &["gmail", "email", "e mail", "inbox", "mail"]),
-    ("Maps", &["map", "direction", "navigate", "route to"]),
-    (
-        "Camera",
-        &["camera", "selfie", "take a photo", "take a picture"],
-    ),
-    ("Photos", &["photo", "gallery", "album"]),
-    ("Messages", &["sms", "text message", "messages"]),
-    ("Phone", &["dial", "dialer", "phone call"]),
-    ("Spotify", &["spotify", "song", "playlist", "music"]),
-    ("YouTube", &["youtube", "video"]),
-    ("Files", &["file manager", "files", "download", "folder"]),
-    ("Drive", &["drive"]),
-    ("WhatsApp", &["whatsapp"]),
-    ("Play Store", &["play store", "playstore"]),
-];
+use mobileuse_protocol::apps::KNOWN_APPS;
+
+/// The apps an instruction can imply, from the one table of well-known apps: those with
+/// keywords. Their label and keywords are matched on whole normalized tokens (a phrase on
+/// consecutive tokens), with a plural `s` stripped first, so "alarms" is "alarm". Apps
+/// without keywords ("X", "Tasks") are never guessed from ordinary words.
+fn implied_apps() -> impl Iterator<Item = (&'static str, &'static [&'static str])> {
+    KNOWN_APPS
+        .iter()
+        .filter(|a| !a.keywords.is_empty())
+        .map(|a| (a.label, a.keywords))
+}
 
 /// Lowercase alphanumeric tokens of `text` (everything else separates tokens).
 pub fn tokens(text: &str) -> Vec<String> {
@@ -97,7 +40,7 @@ pub fn canonical_app(name: &str) -> String {
         .map(|t| singular(t).to_owned())
         .collect();
     let joined = words.join(" ");
-    for (app, aliases) in ALIASES {
+    for (app, aliases) in implied_apps() {
         if tokens(app).join(" ") == joined
             || aliases.iter().any(|a| {
                 tokens(a)
@@ -108,7 +51,7 @@ pub fn canonical_app(name: &str) -> String {
                     == joined
             })
         {
-            return (*app).to_owned();
+            return app.to_owned();
         }
     }
     name.trim().to_owned()
@@ -140,9 +83,9 @@ pub fn apps_in(instruction: &str, known: &[String]) -> Vec<String> {
             }
         }
     };
-    for (app, aliases) in ALIASES {
+    for (app, aliases) in implied_apps() {
         consider(app, app);
-        for alias in *aliases {
+        for alias in aliases {
             consider(app, alias);
         }
     }

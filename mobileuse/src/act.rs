@@ -4,7 +4,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use mobileuse_protocol::{
-    Action, ActionId, ActionOutcome, ActionRequest, Bus, DeviceSerial, SettleOptions,
+    Action, ActionId, ActionOutcome, Bus, Device, DeviceSerial, SettleOptions,
 };
 
 #[derive(Debug, clap::Args)]
@@ -44,25 +44,17 @@ pub async fn run(bus: &Bus, args: ActArgs) -> anyhow::Result<ActionOutcome> {
         Some(id) => ActionId::new(id.clone()).with_context(|| format!("--action-id {id:?}"))?,
         None => ActionId::random(),
     };
-    let request = ActionRequest {
-        action_id,
-        action,
-        settle: SettleOptions {
-            max_ms: args.settle_max_ms,
-            interval_ms: args.settle_interval_ms,
-        },
+    let settle = SettleOptions {
+        max_ms: args.settle_max_ms,
+        interval_ms: args.settle_interval_ms,
     };
-    let reply = bus
-        .query::<ActionRequest, ActionOutcome>(
-            &bus.keys().act(&device),
-            request,
-            Duration::from_millis(args.timeout_ms),
-        )
+    let outcome = Device::new(bus, device.clone())
+        .with_timeout(Duration::from_millis(args.timeout_ms))
+        .act(action_id, action, settle)
         .await
         .with_context(|| {
             format!("no outcome from the bridge serving {device}; see `mobileuse devices`")
         })?;
-    let outcome = reply.body;
     println!("{}", serde_json::to_string_pretty(&outcome)?);
     Ok(outcome)
 }

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use mobileuse_protocol::{Bus, DeviceInfo, Heartbeat};
+use mobileuse_protocol::{list_devices, Bus, DeviceInfo};
 
 #[derive(Debug, clap::Args)]
 pub struct DevicesArgs {
@@ -16,17 +16,7 @@ pub struct DevicesArgs {
 
 /// Asks every bridge for the info of every device it serves.
 pub async fn list(bus: &Bus, timeout: Duration) -> anyhow::Result<Vec<DeviceInfo>> {
-    let request = Heartbeat {
-        seq: 0,
-        note: "mobileuse devices".into(),
-    };
-    let replies = bus
-        .query_all::<Heartbeat, DeviceInfo>(&bus.keys().all_device_info(), request, timeout)
-        .await?;
-    let mut devices: Vec<DeviceInfo> = replies.into_iter().map(|env| env.body).collect();
-    devices.sort_by(|a, b| a.serial.cmp(&b.serial));
-    devices.dedup_by(|a, b| a.serial == b.serial);
-    Ok(devices)
+    Ok(list_devices(bus, "mobileuse devices", timeout).await?)
 }
 
 pub async fn run(bus: &Bus, args: DevicesArgs) -> anyhow::Result<()> {

@@ -4,9 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context;
-use mobileuse_protocol::{
-    Bus, CaptureRequest, DeviceSerial, Frame, FrameMeta, FrameRequest, ImageFormat,
-};
+use mobileuse_protocol::{Bus, Device, DeviceSerial, FrameMeta, ImageFormat};
 
 #[derive(Debug, clap::Args)]
 pub struct ScreenshotArgs {
@@ -27,16 +25,12 @@ pub struct ScreenshotArgs {
 pub async fn run(bus: &Bus, args: ScreenshotArgs) -> anyhow::Result<FrameMeta> {
     let device = DeviceSerial::new(args.device.clone())
         .with_context(|| format!("--device {:?}", args.device))?;
-    let timeout = Duration::from_millis(args.timeout_ms);
-    let meta = bus
-        .query::<CaptureRequest, FrameMeta>(
-            &bus.keys().capture(&device),
-            CaptureRequest { settle: None },
-            timeout,
-        )
+    let phone =
+        Device::new(bus, device.clone()).with_timeout(Duration::from_millis(args.timeout_ms));
+    let meta = phone
+        .capture(None)
         .await
-        .with_context(|| format!("cannot capture {device}; see `mobileuse devices`"))?
-        .body;
+        .with_context(|| format!("cannot capture {device}; see `mobileuse devices`"))?;
     let extension = args
         .output
         .extension()
@@ -48,18 +42,10 @@ pub async fn run(bus: &Bus, args: ScreenshotArgs) -> anyhow::Result<FrameMeta> {
     } else {
         ImageFormat::Png
     };
-    let frame = bus
-        .query::<FrameRequest, Frame>(
-            &bus.keys().frame(&device, &meta.frame_id),
-            FrameRequest {
-                format,
-                max_side: args.max_side,
-            },
-            timeout,
-        )
+    let frame = phone
+        .frame(&meta.frame_id, format, args.max_side)
         .await
-        .with_context(|| format!("cannot fetch frame {}", meta.frame_id))?
-        .body;
+        .with_context(|| format!("cannot fetch frame {}", meta.frame_id))?;
     tokio::fs::write(&args.output, &frame.bytes)
         .await
         .with_context(|| format!("cannot write {}", args.output.display()))?;

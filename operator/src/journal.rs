@@ -16,6 +16,29 @@ use mobileuse_protocol::{
 use serde::{Deserialize, Serialize};
 use tokio::io::AsyncWriteExt;
 
+/// A step the model chose, journaled before it is executed; a resumed task re-sends it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Planned {
+    pub step: u32,
+    pub thought: String,
+    pub description: String,
+    pub action: Action,
+    pub action_id: ActionId,
+    pub confidence: Option<f64>,
+    pub usage: ModelUsage,
+    pub frame_before: FrameMeta,
+}
+
+/// A finished step, with what the next step needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Done {
+    pub record: StepRecord,
+    pub frame_after: FrameMeta,
+    pub feedback: Option<String>,
+    pub progress: Option<String>,
+    pub counters: TaskCounters,
+}
+
 /// One line of a task's journal. Entries are written and read once each, so their size
 /// difference does not matter.
 #[allow(clippy::large_enum_variant)]
@@ -30,24 +53,9 @@ pub enum Entry {
         operator: Option<InstanceId>,
     },
     /// The model chose an action; about to execute it.
-    Planned {
-        step: u32,
-        thought: String,
-        description: String,
-        action: Action,
-        action_id: ActionId,
-        confidence: Option<f64>,
-        usage: ModelUsage,
-        frame_before: FrameMeta,
-    },
+    Planned(Planned),
     /// The step is complete, with what the next step needs.
-    Done {
-        record: StepRecord,
-        frame_after: FrameMeta,
-        feedback: Option<String>,
-        progress: Option<String>,
-        counters: TaskCounters,
-    },
+    Done(Done),
     Finished {
         result: TaskResult,
     },
@@ -137,8 +145,8 @@ impl Journal {
         for entry in self.read(task)? {
             match entry {
                 Entry::Finished { result } => return Ok(TaskStatus::Finished { result }),
-                Entry::Planned { step: planned, .. } => step = planned,
-                Entry::Done { record, .. } => step = record.step + 1,
+                Entry::Planned(planned) => step = planned.step,
+                Entry::Done(done) => step = done.record.step + 1,
                 Entry::Started { .. } | Entry::Knowledge { .. } => {}
             }
         }
@@ -246,7 +254,7 @@ mod tests {
     }
 
     fn planned(step: u32, action_id: ActionId) -> Entry {
-        Entry::Planned {
+        Entry::Planned(Planned {
             step,
             thought: "Type the title.".into(),
             description: "Type Groceries".into(),
@@ -266,7 +274,7 @@ mod tests {
                 capture_method: "screencap-raw".into(),
                 content_hash: None,
             },
-        }
+        })
     }
 
     #[tokio::test(flavor = "multi_thread")]

@@ -8,15 +8,19 @@
 //! - [`limits`]: the byte limit of every message kind (checked before decoding) and the
 //!   field limits of requests.
 //! - [`bus`]: shared bus flags, opening a Zenoh session, typed publish/subscribe/query/serve.
+//! - [`device`]: the typed device client ([`Device`]: info, capture, frame, act).
 //! - [`pool`]: worker pools over liveliness, for services that scale out.
+//! - [`apps`]: the one table of well-known apps (labels, packages, aliases, keywords).
 //! - [`acl`]: who may do what on the bus, the table the router's access-control list is
 //!   written from; [`secure`]: the secure profile's files and the Zenoh settings they make.
 //!
 //! Architecture invariant: no other crate names the codec or formats a key expression.
 
 pub mod acl;
+pub mod apps;
 pub mod bus;
 pub mod codec;
+pub mod device;
 pub mod ids;
 pub mod keys;
 pub mod limits;
@@ -33,6 +37,7 @@ pub use bus::{
 pub use codec::{
     decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender, WrongSender,
 };
+pub use device::{list_devices, Device, DeviceError, DeviceOp, DEVICE_QUERY_TIMEOUT};
 pub use ids::{ActionId, DeviceSerial, FrameId, IdError, InstanceId, KnowledgeId, TaskId};
 pub use keys::Keys;
 pub use limits::LimitError;

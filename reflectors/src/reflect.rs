@@ -11,10 +11,9 @@ use mobileuse_perception::{
     FrameView, PixelLayout,
 };
 use mobileuse_protocol::{
-    ActionReflection, ActionReflectionRequest, Bus, ErrorCode, Frame, FrameRef, FrameRequest,
-    GlobalReflection, GlobalReflectionRequest, ImageFormat, ModelUsage, Rect, ReflectionLevel,
-    ReflectionOutcome, ReflectionRecord, ServiceError, TaskId, TrajectoryReflection,
-    TrajectoryReflectionRequest,
+    ActionReflection, ActionReflectionRequest, Bus, Device, ErrorCode, FrameRef, GlobalReflection,
+    GlobalReflectionRequest, ModelUsage, Rect, ReflectionLevel, ReflectionOutcome,
+    ReflectionRecord, ServiceError, TaskId, TrajectoryReflection, TrajectoryReflectionRequest,
 };
 use tracing::{debug, info_span, Instrument};
 
@@ -119,23 +118,16 @@ impl Reflector {
     }
 
     async fn frame(&self, frame: &FrameRef) -> Result<Vec<u8>, ServiceError> {
-        self.bus
-            .query::<FrameRequest, Frame>(
-                &self.bus.keys().frame(&frame.device, &frame.frame_id),
-                FrameRequest {
-                    format: ImageFormat::Png,
-                    max_side: None,
-                },
-                self.frame_timeout,
-            )
+        Device::new(&self.bus, frame.device.clone())
+            .with_timeout(self.frame_timeout)
+            .png(&frame.frame_id)
             .await
-            .map(|env| env.body.bytes)
             .map_err(|e| {
                 ServiceError::new(
                     ErrorCode::Unavailable,
                     format!(
-                        "cannot fetch frame {} of {} from its device bridge: {e}",
-                        frame.frame_id, frame.device
+                        "cannot fetch frame {} from its device bridge: {e}",
+                        frame.frame_id
                     ),
                 )
             })

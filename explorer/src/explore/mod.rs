@@ -1,0 +1,200 @@
+//! One exploration run: open the app, then until the step or time budget runs out (or the
+//! explorer says it has seen enough): the exploring model proposes an action (temperature
+//! above 0, [`propose`]), the safety check refuses what exploration never does and the
+//! bridge executes the rest ([`execute`]), the summarizer turns the before/after pair into
+//! knowledge items (or nothing) that go into the store, and every few steps the critic looks
+//! at the last frames and advises where to go next ([`learn`]).
+//!
+//! The device is reached only through the typed device client, like the operator does.
+
+mod execute;
+mod learn;
+mod propose;
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use mobileuse_model::{CoordinateContract, ImageData, ModelClient};
+use mobileuse_protocol::{
+    Bus, Device, ErrorCode, ExploreReport, ExploreRequest, FrameMeta, KnowledgeItem, ServiceError,
+};
+use tracing::{info, info_span, Instrument};
+
+use crate::store::KnowledgeStore;
+use execute::Executed;
+use propose::Proposal;
+
+pub use learn::knowledge_lines;
+
+/// The models an exploration calls.
+pub struct Models {
+    /// The exploring agent (temperature above 0).
+    pub explorer: ModelClient,
+    /// Summarizer and critic (the configured temperature of the role's model).
+    pub reviewer: ModelClient,
+}
+
+/// How exploration runs, beyond the request's budget.
+#[derive(Debug, Clone)]
+pub struct ExploreSettings {
+    /// Ask the critic after every this many steps (0: never).
+    pub critic_every: u32,
+    /// How many recent frames the critic sees.
+    pub critic_frames: usize,
+    /// Re-asks after an unparseable reply, within one step.
+    pub max_reasks: u32,
+}
+
+/// One step as the history and the critic see it.
+#[derive(Debug, Clone)]
+struct Step {
+    line: String,
+    frame_after: Option<FrameMeta>,
+}
+
+/// What is kept when the time budget cuts a run short.
+#[derive(Debug, Default)]
+struct Outcome {
+    learned: Vec<KnowledgeItem>,
+    steps: u32,
+}
+
+/// One run in progress: what it works with and what it has seen.
+struct Exploration<'a> {
+    models: &'a Models,
+    store: &'a Arc<Mutex<KnowledgeStore>>,
+    settings: &'a ExploreSettings,
+    request: &'a ExploreRequest,
+    device: Device,
+    contract: CoordinateContract,
+    history: Vec<Step>,
+    /// What the next proposal hears about the last one (refused, failed, the critic's advice).
+    feedback: String,
+    /// Proposals in a row without a usable action.
+    unparseable: u32,
+}
+
+fn unavailable(message: String) -> ServiceError {
+    ServiceError::new(ErrorCode::Unavailable, message)
+}
+
+fn or_none(s: &str) -> &str {
+    if s.trim().is_empty() {
+        "(none)"
+    } else {
+        s
+    }
+}
+
+/// Runs one exploration; the report lists what it stored (merged duplicates included).
+pub async fn explore(
+    bus: &Bus,
+    models: &Models,
+    store: &Arc<Mutex<KnowledgeStore>>,
+    settings: &ExploreSettings,
+    request: ExploreRequest,
+) -> Result<ExploreReport, ServiceError> {
+    let span = info_span!("explore", run_id = %request.run_id, device = %request.device, app = %request.app);
+    async move {
+        let started = Instant::now();
+        let budget = Duration::from_millis(request.max_duration_ms);
+        let mut outcome = Outcome::default();
+        let run = run(bus, models, store, settings, &request, &mut outcome);
+        let stopped_because = match tokio::time::timeout(budget, run).await {
+            Ok(Ok(reason)) => reason,
+            Ok(Err(e)) if outcome.learned.is_empty() && outcome.steps == 0 => return Err(e),
+            Ok(Err(e)) => format!("stopped by an error: {}", e.message),
+            Err(_) => format!("the time budget of {} ms ran out", request.max_duration_ms),
+        };
+        info!(
+            steps = outcome.steps,
+            learned = outcome.learned.len(),
+            elapsed_ms = started.elapsed().as_millis() as u64,
+            "exploration finished: {stopped_because}"
+        );
+        Ok(ExploreReport {
+            run_id: request.run_id.clone(),
+            steps: outcome.steps,
+            learned: outcome.learned,
+            stopped_because,
+        })
+    }
+    .instrument(span)
+    .await
+}
+
+/// Reaches the phone, opens the app, then explores step by step; returns why it stopped.
+async fn run(
+    bus: &Bus,
+    models: &Models,
+    store: &Arc<Mutex<KnowledgeStore>>,
+    settings: &ExploreSettings,
+    request: &ExploreRequest,
+    outcome: &mut Outcome,
+) -> Result<String, ServiceError> {
+    let device = Device::new(bus, request.device.clone());
+    let info = device.info("explorer").await.map_err(|e| {
+        unavailable(format!(
+            "device {} is not available ({}); is a device bridge running? `mobileuse devices` \
+             shows what the bridges serve",
+            e.device, e.source
+        ))
+    })?;
+    let contract = CoordinateContract::new(models.explorer.config().family, info.screen)
+        .map_err(|e| unavailable(e.to_string()))?;
+    let mut run = Exploration {
+        models,
+        store,
+        settings,
+        request,
+        device,
+        contract,
+        history: Vec::new(),
+        feedback: String::new(),
+        unparseable: 0,
+    };
+    let mut frame = run.open_app().await?;
+    loop {
+        if outcome.steps >= request.max_steps {
+            return Ok(format!("the step budget of {} ran out", request.max_steps));
+        }
+        let step = outcome.steps;
+        let knowledge = learn::stored_knowledge(store, &request.app).await;
+        let before = run.fetch(&frame).await?;
+        let proposal = run.propose(&knowledge, before.clone()).await?;
+        outcome.steps += 1;
+        let reply = match proposal {
+            Proposal::Act(reply) => reply,
+            Proposal::AskAgain => continue,
+            Proposal::Stop(reason) => return Ok(reason),
+        };
+        match run.execute(step, &reply).await? {
+            Executed::NotOnDevice => {}
+            Executed::Failed { frame: now } => frame = now,
+            Executed::Done { line, frame: after } => {
+                run.learn(
+                    step,
+                    (&line, &reply.parsed.thought),
+                    &knowledge,
+                    before,
+                    &after,
+                    outcome,
+                )
+                .await?;
+                frame = after;
+                run.advise(step, outcome.steps, &knowledge).await;
+            }
+        }
+    }
+}
+
+impl Exploration<'_> {
+    /// A frame the bridge holds, as the models see it.
+    async fn fetch(&self, frame: &FrameMeta) -> Result<ImageData, ServiceError> {
+        self.device
+            .png(&frame.frame_id)
+            .await
+            .map(ImageData::png)
+            .map_err(|e| unavailable(e.to_string()))
+    }
+}

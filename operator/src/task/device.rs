@@ -1,0 +1,96 @@
+//! The task's side of the phone: a settled capture, and executing a planned action with what
+//! its outcome means for the step (the after-frame, and feedback for the model on failure).
+
+use mobileuse_protocol::{ActionOutcome, ActionStatus, FrameMeta, SettleOptions, StepExecution};
+use tracing::{info, warn};
+
+use super::{Ctx, TaskError};
+use crate::journal::Planned;
+
+/// A fresh screenshot once the screen has settled.
+pub(super) async fn capture(ctx: &Ctx<'_>) -> Result<FrameMeta, TaskError> {
+    ctx.device
+        .capture(Some(SettleOptions::default()))
+        .await
+        .map_err(|e| TaskError::Fatal(e.to_string()))
+}
+
+/// How a planned action went: what happened, the screen after it, and feedback for the
+/// model when it did not run.
+pub(super) struct Executed {
+    pub execution: StepExecution,
+    pub frame_after: FrameMeta,
+    pub feedback: Option<String>,
+}
+
+/// Executes a planned action. Actions the operator handles itself (`take_note`, `answer`,
+/// `terminate`) leave the screen as it was. A failed or unanswered action is a failed step,
+/// never a failed task: the model hears why and the screen is captured afresh.
+pub(super) async fn execute(ctx: &Ctx<'_>, planned: &Planned) -> Result<Executed, TaskError> {
+    if !planned.action.runs_on_device() {
+        return Ok(Executed {
+            execution: StepExecution::Internal,
+            frame_after: planned.frame_before.clone(),
+            feedback: None,
+        });
+    }
+    let name = planned.action.name();
+    let outcome = ctx
+        .device
+        .act(
+            planned.action_id.clone(),
+            planned.action.clone(),
+            SettleOptions::default(),
+        )
+        .await;
+    let (error, feedback, frame_after) = match outcome {
+        Ok(ActionOutcome {
+            status: ActionStatus::Executed,
+            frame_after: Some(after),
+            duplicate,
+            ..
+        }) => {
+            if duplicate {
+                info!(
+                    step = planned.step,
+                    "the bridge had executed this action already; using its first outcome"
+                );
+            }
+            return Ok(Executed {
+                execution: StepExecution::Executed,
+                frame_after: after,
+                feedback: None,
+            });
+        }
+        Ok(ActionOutcome {
+            status,
+            frame_after,
+            ..
+        }) => {
+            let error = match status {
+                ActionStatus::Rejected { error } | ActionStatus::Failed { error } => error,
+                ActionStatus::Executed => "executed but no frame came back".to_owned(),
+            };
+            warn!(step = planned.step, "action failed: {error}");
+            let feedback = format!("Your last action ({name}) failed: {error}");
+            (error, feedback, frame_after)
+        }
+        Err(e) => {
+            warn!(step = planned.step, "action not executed: {}", e.source);
+            let feedback = format!(
+                "Your last action ({name}) could not be executed: {}",
+                e.source
+            );
+            (e.source.to_string(), feedback, None)
+        }
+    };
+    let frame_after = match frame_after {
+        Some(after) => after,
+        None => capture(ctx).await?,
+    };
+    Ok(Executed {
+        execution: StepExecution::Failed { error },
+        frame_after,
+        feedback: Some(feedback),
+    })
+}

@@ -1,0 +1,242 @@
+//! One task from instruction to result: the step loop of DESIGN.md section 4.
+//!
+//! Each step: the current frame (the after-frame of the last step), a model call with the
+//! instruction, notes, history, last feedback and last progress ([`plan`]), the action
+//! journaled, executed on the bridge or by the operator for `take_note`, `answer` and
+//! `terminate` ([`device`]), the step record published, the reflectors ([`reflection`]) and
+//! the progressor ([`progress`]) asked when they are on and alive, and the step journaled as
+//! done ([`step`]). [`state`] is what a task knows, rebuilt from the journal on resume;
+//! [`knowledge`] is K_I, retrieved once at the start.
+
+mod device;
+mod knowledge;
+mod plan;
+mod progress;
+mod reflection;
+mod state;
+mod step;
+
+use std::sync::Arc;
+
+use mobileuse_model::{CoordinateContract, ModelClient, ModelError};
+use mobileuse_protocol::{
+    Bus, Device, Message, TaskEvent, TaskEventKind, TaskOutcome, TaskResult, WorkerPool,
+};
+use tracing::{info, info_span, warn, Instrument};
+
+use crate::journal::{Entry, Journal, JournalError, Planned};
+use crate::OperatorConfig;
+
+pub use state::TaskState;
+
+/// What every task of one operator shares.
+pub struct Shared {
+    pub bus: Bus,
+    pub model: Arc<ModelClient>,
+    pub journal: Journal,
+    pub config: OperatorConfig,
+    pub pools: Pools,
+}
+
+/// The callers' side of every service the operator asks.
+pub struct Pools {
+    pub action: WorkerPool,
+    pub trajectory: WorkerPool,
+    pub global: WorkerPool,
+    pub progressor: WorkerPool,
+}
+
+/// How a step ended the task, if it did.
+enum Next {
+    Continue,
+    Finish(TaskOutcome, String),
+}
+
+#[derive(Debug, thiserror::Error)]
+enum TaskError {
+    #[error(transparent)]
+    Journal(#[from] JournalError),
+    #[error("{0}")]
+    Fatal(String),
+}
+
+/// What one task works with: the operator's shared parts and the task's phone.
+struct Ctx<'a> {
+    shared: &'a Shared,
+    device: Device,
+    contract: CoordinateContract,
+}
+
+/// Runs a task to its end and returns its result (also journaled and published).
+pub async fn run(shared: Arc<Shared>, state: TaskState) -> TaskResult {
+    let span = info_span!("task", task_id = %state.request.task_id, device = %state.request.device);
+    async move {
+        let mut state = state;
+        let result = match drive(&shared, &mut state).await {
+            Ok((outcome, reason)) => state.result(outcome, reason),
+            Err(e) => {
+                warn!("task stopped: {e}");
+                state.result(TaskOutcome::Error, e.to_string())
+            }
+        };
+        info!(outcome = ?result.outcome, steps = result.steps, "task finished: {}", result.reason);
+        let finished = Entry::Finished {
+            result: result.clone(),
+        };
+        if let Err(e) = shared
+            .journal
+            .append(&state.request.task_id, &finished)
+            .await
+        {
+            tracing::error!("could not journal the result: {e}");
+        }
+        let event = TaskEventKind::Finished {
+            result: result.clone(),
+        };
+        publish_event(&shared.bus, &state, event).await;
+        result
+    }
+    .instrument(span)
+    .await
+}
+
+/// Announces the task, prepares it, then plans and executes steps until one ends it.
+async fn drive(shared: &Shared, state: &mut TaskState) -> Result<(TaskOutcome, String), TaskError> {
+    announce(&shared.bus, state).await;
+    let ctx = prepare(shared, state).await?;
+    let mut unparseable_rounds = 0u32;
+    loop {
+        let planned = match state.pending.take() {
+            Some(planned) => {
+                info!(
+                    step = planned.step,
+                    action = planned.action.name(),
+                    "re-sending the action the operator stopped in"
+                );
+                planned
+            }
+            None => {
+                if let Some(end) = state.budget_exhausted() {
+                    return Ok(end);
+                }
+                let event = TaskEventKind::StepStarted { step: state.step };
+                publish_event(&shared.bus, state, event).await;
+                match plan_step(&ctx, state, &mut unparseable_rounds).await? {
+                    Some(planned) => planned,
+                    None => continue,
+                }
+            }
+        };
+        let step_span = info_span!("step", step = planned.step);
+        let next = step::execute(&ctx, state, planned)
+            .instrument(step_span)
+            .await?;
+        if let Next::Finish(outcome, reason) = next {
+            return Ok((outcome, reason));
+        }
+    }
+}
+
+/// Publishes that the task was accepted, or resumed from a step.
+async fn announce(bus: &Bus, state: &TaskState) {
+    let event = match state.resumed_from {
+        Some(from_step) => {
+            info!(from_step, "resuming task");
+            TaskEventKind::Resumed { from_step }
+        }
+        None => {
+            info!(instruction = %state.request.instruction, "task accepted");
+            TaskEventKind::Accepted {
+                instruction: state.request.instruction.clone(),
+                device: state.request.device.clone(),
+                operator: bus.sender().instance.clone(),
+            }
+        }
+    };
+    publish_event(bus, state, event).await;
+}
+
+/// Reaches the phone, fixes the coordinate contract from its screen, retrieves K_I once and
+/// takes the first frame.
+async fn prepare<'a>(shared: &'a Shared, state: &mut TaskState) -> Result<Ctx<'a>, TaskError> {
+    let device = Device::new(&shared.bus, state.request.device.clone());
+    let info = device.info("operator").await.map_err(|e| {
+        TaskError::Fatal(format!(
+            "device {} is not available ({}); is a device bridge running and does `adb \
+             devices` list the phone? `mobileuse devices` shows what the bridges serve",
+            e.device, e.source
+        ))
+    })?;
+    let contract = CoordinateContract::new(shared.model.config().family, info.screen)
+        .map_err(|e| TaskError::Fatal(e.to_string()))?;
+    let ctx = Ctx {
+        shared,
+        device,
+        contract,
+    };
+    if state.knowledge.is_none() {
+        knowledge::retrieve(shared, state).await?;
+    }
+    if state.frame.is_none() {
+        state.frame = Some(device::capture(&ctx).await?);
+    }
+    Ok(ctx)
+}
+
+/// Asks the model for the next step and journals it. `None`: the reply had no usable action
+/// and the model is asked again next round, with the parse error as feedback.
+async fn plan_step(
+    ctx: &Ctx<'_>,
+    state: &mut TaskState,
+    unparseable_rounds: &mut u32,
+) -> Result<Option<Planned>, TaskError> {
+    match plan::plan(ctx, state).await {
+        Ok(planned) => {
+            *unparseable_rounds = 0;
+            let entry = Entry::Planned(planned.clone());
+            ctx.shared
+                .journal
+                .append(&state.request.task_id, &entry)
+                .await?;
+            Ok(Some(planned))
+        }
+        Err(ModelError::Unparseable {
+            attempts,
+            last_error,
+            usage,
+            ..
+        }) => {
+            *unparseable_rounds += 1;
+            state.counters.operator_calls += attempts;
+            state.counters.parse_retries += attempts;
+            state.add_usage(&usage);
+            warn!(attempts, "no usable action from the model: {last_error}");
+            if *unparseable_rounds >= ctx.shared.config.max_unparseable_rounds {
+                return Err(TaskError::Fatal(format!(
+                    "the model gave no usable action in {unparseable_rounds} rounds (last \
+                     error: {last_error}); check that the model and its family \
+                     (--model-family) match the server"
+                )));
+            }
+            state.feedback = Some(last_error.message_for_model());
+            Ok(None)
+        }
+        Err(e) => Err(TaskError::Fatal(format!("model call failed: {e}"))),
+    }
+}
+
+async fn publish_event(bus: &Bus, state: &TaskState, event: TaskEventKind) {
+    let key = bus.keys().task_event(&state.request.task_id);
+    let event = TaskEvent {
+        task_id: state.request.task_id.clone(),
+        event,
+    };
+    publish(bus, &key, event).await;
+}
+
+/// Publishes a record or event; the task goes on when nobody can hear it.
+async fn publish<T: Message>(bus: &Bus, key: &str, body: T) {
+    if let Err(e) = bus.publish(key, body).await {
+        warn!(%key, "could not publish: {e}");
+    }
+}
