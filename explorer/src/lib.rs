@@ -24,8 +24,7 @@ use std::sync::{Arc, Mutex};
 
 use mobileuse_model::{ModelArgs, ModelClient, ModelConfig};
 use mobileuse_protocol::{
-    Bus, Envelope, ErrorCode, ExploreReport, ExploreRequest, KnowledgeQuery, KnowledgeReply, Role,
-    ServiceError,
+    Bus, Envelope, ErrorCode, ExploreRequest, KnowledgeQuery, KnowledgeReply, Role, ServiceError,
 };
 use mobileuse_runtime::shutdown::Shutdown;
 use mobileuse_runtime::Common;
@@ -118,23 +117,7 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     let path = config.knowledge_db.clone();
     let store = tokio::task::spawn_blocking(move || KnowledgeStore::open(&path)).await??;
     let store = Arc::new(Mutex::new(store));
-    let models = match &config.model {
-        Some(model) => {
-            let mut explorer = model.clone();
-            explorer.temperature = config.explore_temperature;
-            Some(Arc::new(Models {
-                explorer: ModelClient::new(explorer)?,
-                reviewer: ModelClient::new(model.clone())?,
-            }))
-        }
-        None => {
-            warn!(
-                "{}; knowledge is served, exploration is refused",
-                mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer")
-            );
-            None
-        }
-    };
+    let models = open_models(&config)?;
 
     let knowledge_bus = bus.as_role(Role::Knowledge);
     let _knowledge_alive = knowledge_bus.declare_alive().await?;
@@ -153,22 +136,15 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     // One exploration at a time per instance: two would fight over the phone.
     let busy = Arc::new(tokio::sync::Mutex::new(()));
     let explore_service = {
-        let bus2 = bus.clone();
-        let store = store.clone();
-        let settings = config.settings.clone();
+        let (bus2, store, settings) = (bus.clone(), store.clone(), config.settings.clone());
         bus.serve(&explore_key, move |request: Envelope<ExploreRequest>| {
-            let bus = bus2.clone();
-            let store = store.clone();
-            let models = models.clone();
-            let settings = settings.clone();
-            let busy = busy.clone();
+            let (bus, store, settings) = (bus2.clone(), store.clone(), settings.clone());
+            let (models, busy) = (models.clone(), busy.clone());
             async move {
-                let Some(models) = models else {
-                    return Err(ServiceError::new(
-                        ErrorCode::Unavailable,
-                        mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer"),
-                    ));
-                };
+                let models = models.ok_or_else(|| {
+                    let advice = mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer");
+                    ServiceError::new(ErrorCode::Unavailable, advice)
+                })?;
                 let request = request.body;
                 if request.app.trim().is_empty() {
                     return Err(ServiceError::new(
@@ -182,9 +158,7 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
                         "this explorer is already exploring; wait for it or start another instance",
                     ));
                 };
-                let report: ExploreReport =
-                    explore::explore(&bus, &models, &store, &settings, request).await?;
-                Ok(report)
+                explore::explore(&bus, &models, &store, &settings, request).await
             }
         })
         .await?
@@ -199,6 +173,24 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     drop(explore_service);
     drop(knowledge_service);
     Ok(())
+}
+
+/// The exploring agent (at the exploration temperature) and the reviewer; `None` with a
+/// warning when no model is configured (knowledge is still served).
+fn open_models(config: &ExplorerConfig) -> anyhow::Result<Option<Arc<Models>>> {
+    let Some(model) = &config.model else {
+        warn!(
+            "{}; knowledge is served, exploration is refused",
+            mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer")
+        );
+        return Ok(None);
+    };
+    let mut explorer = model.clone();
+    explorer.temperature = config.explore_temperature;
+    Ok(Some(Arc::new(Models {
+        explorer: ModelClient::new(explorer)?,
+        reviewer: ModelClient::new(model.clone())?,
+    })))
 }
 
 async fn answer(

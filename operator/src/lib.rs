@@ -101,6 +101,9 @@ pub fn print_config(common: &Common, config: &OperatorConfig) -> String {
     )
 }
 
+/// The tasks this operator is running, by id.
+type Running = Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>>;
+
 /// Serves tasks until `shutdown`. Tasks still running then stay in the journal and resume
 /// when an operator with the same journal directory starts again.
 pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow::Result<()> {
@@ -121,7 +124,7 @@ pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow
         global: WorkerPool::new(&bus, Role::GlobalReflector).await?,
         progressor: WorkerPool::new(&bus, Role::Progressor).await?,
     };
-    let running: Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>> = Arc::default();
+    let running: Running = Arc::default();
     let shared = model.map(|model| {
         Arc::new(Shared {
             bus: bus.clone(),
@@ -131,39 +134,17 @@ pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow
             pools,
         })
     });
-
-    let me = bus.sender().instance.clone();
     if let Some(shared) = &shared {
-        for (path, entries) in journal.unfinished()? {
-            match TaskState::replay(entries) {
-                Some(state) => {
-                    if let Some(accepted_by) = state.accepted_by().filter(|a| **a != me) {
-                        warn!(
-                            task_id = %state.request().task_id,
-                            %accepted_by,
-                            "resuming a task another operator instance accepted: the bridge \
-                             refuses its planned action (an action id is bound to its sender) \
-                             and `mobileuse run` follows only {accepted_by}; start this \
-                             operator with `--instance {accepted_by}` to resume it in full"
-                        );
-                    }
-                    start(shared, &running, state)
-                }
-                None => warn!(path = %path.display(), "journal without a start entry; ignored"),
-            }
-        }
+        resume_unfinished(shared, &running)?;
     }
 
-    let key = bus.keys().service(Role::Operator, &bus.sender().instance);
+    let me = bus.sender().instance.clone();
+    let key = bus.keys().service(Role::Operator, &me);
     let service = {
-        let shared = shared.clone();
-        let running = running.clone();
-        let journal = journal.clone();
-        let instance = bus.sender().instance.clone();
+        let (shared, running, journal) = (shared.clone(), running.clone(), journal.clone());
+        let instance = me.clone();
         bus.serve(&key, move |request: Envelope<TaskRequest>| {
-            let shared = shared.clone();
-            let running = running.clone();
-            let journal = journal.clone();
+            let (shared, running, journal) = (shared.clone(), running.clone(), journal.clone());
             let instance = instance.clone();
             async move { accept(shared, running, journal, instance, request.body).await }
         })
@@ -191,6 +172,29 @@ pub async fn run(config: OperatorConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     Ok(())
 }
 
+/// Starts every unfinished task of the journal again, from where it stopped.
+fn resume_unfinished(shared: &Arc<Shared>, running: &Running) -> anyhow::Result<()> {
+    let me = shared.bus.sender().instance.clone();
+    for (path, entries) in shared.journal.unfinished()? {
+        let Some(state) = TaskState::replay(entries) else {
+            warn!(path = %path.display(), "journal without a start entry; ignored");
+            continue;
+        };
+        if let Some(accepted_by) = state.accepted_by().filter(|a| **a != me) {
+            warn!(
+                task_id = %state.request().task_id,
+                %accepted_by,
+                "resuming a task another operator instance accepted: the bridge refuses its \
+                 planned action (an action id is bound to its sender) and `mobileuse run` \
+                 follows only {accepted_by}; start this operator with `--instance \
+                 {accepted_by}` to resume it in full"
+            );
+        }
+        start(shared, running, state);
+    }
+    Ok(())
+}
+
 /// `svc/operator/{instance}/status`: the task as its journal has it.
 async fn status(journal: Journal, task_id: TaskId) -> Result<TaskStatusReply, ServiceError> {
     let id = task_id.clone();
@@ -201,11 +205,7 @@ async fn status(journal: Journal, task_id: TaskId) -> Result<TaskStatusReply, Se
     Ok(TaskStatusReply { task_id, status })
 }
 
-fn start(
-    shared: &Arc<Shared>,
-    running: &Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>>,
-    state: TaskState,
-) {
+fn start(shared: &Arc<Shared>, running: &Running, state: TaskState) {
     let task_id = state.request().task_id.clone();
     let handle = {
         let shared = shared.clone();
@@ -224,7 +224,7 @@ fn start(
 
 async fn accept(
     shared: Option<Arc<Shared>>,
-    running: Arc<Mutex<HashMap<TaskId, tokio::task::JoinHandle<()>>>>,
+    running: Running,
     journal: Journal,
     instance: mobileuse_protocol::InstanceId,
     request: TaskRequest,
