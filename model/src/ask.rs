@@ -118,6 +118,21 @@ pub struct OperatorInputs {
     pub feedback: String,
     /// The last progress p^{t-1}.
     pub progress: String,
+    /// The phone's current date and time, e.g. "Tuesday 15 December 2026, 09:41 (UTC+01:00)".
+    pub device_time: String,
+    /// Operating tips (the operator's `tips` setting; [`DEFAULT_TIPS`] unless replaced).
+    pub tips: String,
+}
+
+/// The operating tips the operator prompt carries unless the operator is given its own.
+pub const DEFAULT_TIPS: &str = include_str!("../prompts/tips.md");
+
+fn or_unknown(s: &str) -> &str {
+    if s.trim().is_empty() {
+        "(unknown: the phone did not say)"
+    } else {
+        s
+    }
 }
 
 fn or_none(s: &str) -> &str {
@@ -144,10 +159,16 @@ pub fn operator_messages(
         ("history", or_none(&inputs.history)),
         ("feedback", or_none(&inputs.feedback)),
         ("progress", or_none(&inputs.progress)),
+        ("device_time", or_unknown(&inputs.device_time)),
+        ("tips", or_none(&inputs.tips)),
         ("resolution", resolution.as_str()),
         ("coordinate_rule", rule.as_str()),
     ])?;
-    Ok(vec![ChatMessage::user_with_images(text, [screenshot])])
+    let user = ChatMessage::user_with_images(text, [screenshot]);
+    Ok(match crate::tools::system_prompt(contract) {
+        Some(system) => vec![ChatMessage::system(system), user],
+        None => vec![user],
+    })
 }
 
 fn point_json(p: ModelPoint) -> Value {

@@ -10,6 +10,7 @@
 //! - [`coords`]: [`smart_resize`](coords::smart_resize) and [`CoordinateContract`], model
 //!   space <-> device pixels.
 //! - [`parse`]: the reply parser, `Thought / Action / <tool_call>` into a [`ParsedAction`].
+//! - [`tools`]: the `mobile_use` function schema, and the Qwen families' `<tools>` system prompt.
 //! - [`prompts`]: one prompt file per role (`model/prompts/*.md`) and the template filler.
 //! - [`args`]: [`ModelArgs`], the model flags every model-calling role shares.
 //! - [`ask`]: the operator's call ([`ask_action`]: call, parse, re-ask on failure, map),
@@ -29,11 +30,12 @@ pub mod error;
 pub mod parse;
 pub mod prompts;
 mod repair;
+pub mod tools;
 
 pub use args::{ModelArgs, HOW_TO_CONFIGURE};
 pub use ask::{
     ask_action, history_line, labelled_field, operator_messages, sum_usage, tool_arguments,
-    ActionReply, OperatorInputs,
+    ActionReply, OperatorInputs, DEFAULT_TIPS,
 };
 pub use chat::{ChatMessage, ChatRole, ContentPart, ImageData, ImageMime};
 pub use client::{ChatReply, ModelClient};

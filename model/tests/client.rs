@@ -285,7 +285,12 @@ async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
     let requests = server.requests_for("operator");
     assert_eq!(requests.len(), 3);
     let reask = &requests[2];
-    assert_eq!(reask.message_roles(), vec!["user", "assistant", "user"]);
+    // Qwen families get the `<tools>` system prompt first, as the reference sends it.
+    assert_eq!(
+        reask.message_roles(),
+        vec!["system", "user", "assistant", "user"]
+    );
+    assert!(reask.texts()[0].contains("<tools>"), "{:?}", reask.texts());
     let correction = reask.texts().last().cloned().unwrap_or_default();
     assert!(correction.contains("no <tool_call>"), "{correction}");
     assert!(

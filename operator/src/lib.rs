@@ -52,6 +52,8 @@ pub struct OperatorFile {
     pub journal_dir: Option<PathBuf>,
     pub max_reasks: Option<u32>,
     pub reflector_timeout_ms: Option<u64>,
+    /// A file whose text replaces the built-in tips of the operator prompt.
+    pub tips_file: Option<PathBuf>,
 }
 
 /// The operator's resolved settings.
@@ -66,6 +68,8 @@ pub struct OperatorConfig {
     pub max_unparseable_rounds: u32,
     /// Deadline of one reflector or progressor request.
     pub reflector_timeout_ms: u64,
+    /// The tips block of every operator prompt.
+    pub tips: String,
 }
 
 fn default_journal_dir() -> PathBuf {
@@ -89,6 +93,16 @@ impl OperatorArgs {
             max_reasks: file.max_reasks.unwrap_or(2),
             max_unparseable_rounds: 3,
             reflector_timeout_ms: file.reflector_timeout_ms.unwrap_or(120_000),
+            tips: match &file.tips_file {
+                Some(path) => std::fs::read_to_string(path).map_err(|e| {
+                    anyhow::anyhow!(
+                        "[operator] tips_file {}: {e}; point it at a readable text file or \
+                         remove it to use the built-in tips",
+                        path.display()
+                    )
+                })?,
+                None => mobileuse_model::DEFAULT_TIPS.to_owned(),
+            },
         })
     }
 }
@@ -239,6 +253,16 @@ async fn accept(
         return Err(ServiceError::new(
             ErrorCode::BadRequest,
             "the instruction is empty",
+        ));
+    }
+    let theta = request.options.theta;
+    if !theta.is_finite() {
+        return Err(ServiceError::new(
+            ErrorCode::BadRequest,
+            format!(
+                "theta {theta} is not a number; give a log-probability such as -0.001 (0 \
+                 reflects on every action)"
+            ),
         ));
     }
     let task_id = request.task_id.clone();

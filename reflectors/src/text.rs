@@ -60,9 +60,11 @@ pub fn trigger(t: &TrajectoryTrigger) -> String {
         TrajectoryTrigger::Cycle { period } => {
             format!("the last actions repeat in a cycle of {period}")
         }
-        TrajectoryTrigger::UnchangedScreen { steps } => {
-            format!("the screen did not change for {steps} steps")
-        }
+        TrajectoryTrigger::UnchangedScreen { steps } => format!(
+            "the screen did not change for {steps} steps (the last {steps} screenshots are the \
+             same); if those steps were swipes, the list may be at its end in that \
+             direction, so a swipe the other way, or another action, may be needed"
+        ),
         TrajectoryTrigger::ActionErrors { count } => {
             format!("the last {count} actions were judged unsuccessful")
         }

@@ -30,7 +30,8 @@ pub struct RunArgs {
     #[arg(long, default_value_t = TaskOptions::default().max_steps)]
     pub max_steps: u32,
     /// Reflection-on-Demand threshold: reflect when confidence <= theta (0 reflects always).
-    #[arg(long, default_value_t = TaskOptions::default().theta, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = TaskOptions::default().theta, allow_hyphen_values = true,
+          value_parser = finite_theta)]
     pub theta: f64,
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub action_reflector: bool,
@@ -51,6 +52,18 @@ pub struct RunArgs {
     /// Start a local stack and a simulated phone first (for trying it without a phone).
     #[arg(long)]
     pub sim: bool,
+}
+
+/// `--theta` is a log-probability: a finite number (NaN or infinity would switch reflection
+/// on or off for every step without saying so).
+fn finite_theta(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(theta) if theta.is_finite() => Ok(theta),
+        _ => Err(format!(
+            "{text:?} is not a number; give a log-probability such as -0.001 (0 reflects on \
+             every action)"
+        )),
+    }
 }
 
 impl RunArgs {
@@ -149,6 +162,21 @@ async fn pick_device(bus: &Bus, wanted: Option<&str>) -> anyhow::Result<DeviceSe
                      check that `adb devices` lists the phone"
                 ),
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::finite_theta;
+
+    #[test]
+    fn theta_is_a_finite_number() {
+        assert_eq!(finite_theta("-0.001"), Ok(-0.001));
+        assert_eq!(finite_theta("0"), Ok(0.0));
+        for bad in ["NaN", "nan", "inf", "-inf", "x", ""] {
+            let err = finite_theta(bad).unwrap_err();
+            assert!(err.contains("not a number"), "{bad}: {err}");
         }
     }
 }

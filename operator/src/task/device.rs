@@ -4,6 +4,7 @@
 use mobileuse_protocol::{ActionOutcome, ActionStatus, FrameMeta, SettleOptions, StepExecution};
 use tracing::{info, warn};
 
+use super::state::TaskState;
 use super::{Ctx, TaskError};
 use crate::journal::Planned;
 
@@ -13,6 +14,29 @@ pub(super) async fn capture(ctx: &Ctx<'_>) -> Result<FrameMeta, TaskError> {
         .capture(Some(SettleOptions::default()))
         .await
         .map_err(|e| TaskError::Fatal(e.to_string()))
+}
+
+/// The frame the next step plans from, with its PNG. When the bridge no longer holds it
+/// (its cache moved on while the task was paused, or the bridge restarted before a resume),
+/// a fresh screenshot is taken instead: the phone's screen now is what the model must see.
+pub(super) async fn current_screen(
+    ctx: &Ctx<'_>,
+    state: &mut TaskState,
+) -> Result<(FrameMeta, Vec<u8>), TaskError> {
+    if let Some(frame) = state.frame.clone() {
+        match ctx.device.png(&frame.frame_id).await {
+            Ok(png) => return Ok((frame, png)),
+            Err(e) => info!("the last screenshot is gone ({e}); taking a fresh one"),
+        }
+    }
+    let frame = capture(ctx).await?;
+    state.frame = Some(frame.clone());
+    let png = ctx
+        .device
+        .png(&frame.frame_id)
+        .await
+        .map_err(|e| TaskError::Fatal(e.to_string()))?;
+    Ok((frame, png))
 }
 
 /// How a planned action went: what happened, the screen after it, and feedback for the

@@ -156,8 +156,7 @@ async fn announce(bus: &Bus, state: &TaskState) {
     publish_event(bus, state, event).await;
 }
 
-/// Reaches the phone, fixes the coordinate contract from its screen, retrieves K_I once and
-/// takes the first frame.
+/// Reaches the phone, fixes the coordinate contract from its screen and retrieves K_I once.
 async fn prepare<'a>(shared: &'a Shared, state: &mut TaskState) -> Result<Ctx<'a>, TaskError> {
     let device = Device::new(&shared.bus, state.request.device.clone());
     let info = device.info("operator").await.map_err(|e| {
@@ -177,9 +176,6 @@ async fn prepare<'a>(shared: &'a Shared, state: &mut TaskState) -> Result<Ctx<'a
     if state.knowledge.is_none() {
         knowledge::retrieve(shared, state).await?;
     }
-    if state.frame.is_none() {
-        state.frame = Some(device::capture(&ctx).await?);
-    }
     Ok(ctx)
 }
 
@@ -190,7 +186,8 @@ async fn plan_step(
     state: &mut TaskState,
     unparseable_rounds: &mut u32,
 ) -> Result<Option<Planned>, TaskError> {
-    match plan::plan(ctx, state).await {
+    let screen = device::current_screen(ctx, state).await?;
+    match plan::plan(ctx, state, screen).await {
         Ok(planned) => {
             *unparseable_rounds = 0;
             let entry = Entry::Planned(planned.clone());

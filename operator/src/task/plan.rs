@@ -2,39 +2,32 @@
 //! screenshot, the reply parsed (re-asked when unparseable), a fresh action id.
 
 use mobileuse_model::{
-    ask_action, history_line, operator_messages, ImageData, ModelError, OperatorInputs,
+    ask_action, history_line, operator_messages, CoordinateContract, ImageData, ModelError,
+    OperatorInputs,
 };
-use mobileuse_protocol::ActionId;
+use mobileuse_protocol::{ActionId, ActionReflection, ActionVerdict, FrameMeta, StepExecution};
 
 use super::state::TaskState;
 use super::Ctx;
 use crate::journal::Planned;
 
 /// Asks the model for the next action.
-pub(super) async fn plan(ctx: &Ctx<'_>, state: &mut TaskState) -> Result<Planned, ModelError> {
+pub(super) async fn plan(
+    ctx: &Ctx<'_>,
+    state: &mut TaskState,
+    (frame_before, png): (FrameMeta, Vec<u8>),
+) -> Result<Planned, ModelError> {
     let shared = ctx.shared;
     let contract = &ctx.contract;
-    let Some(frame_before) = state.frame.clone() else {
-        return Err(ModelError::Config("no screenshot to plan from".into()));
-    };
-    let png = ctx
-        .device
-        .png(&frame_before.frame_id)
-        .await
-        .map_err(|e| ModelError::Config(format!("cannot fetch the screenshot: {e}")))?;
-    let history = state
-        .records
-        .iter()
-        .map(|r| history_line(r.step, &r.description, &r.action, contract))
-        .collect::<Vec<_>>()
-        .join("\n");
     let inputs = OperatorInputs {
         instruction: state.request.instruction.clone(),
         knowledge: state.knowledge_text(),
         notes: state.notes.join("\n"),
-        history,
+        history: history(state, contract),
         feedback: state.feedback.clone().unwrap_or_default(),
         progress: state.progress.clone().unwrap_or_default(),
+        device_time: String::new(),
+        tips: shared.config.tips.clone(),
     };
     let messages = operator_messages(&inputs, contract, ImageData::png(png))?;
     let reply = ask_action(&shared.model, messages, contract, shared.config.max_reasks).await?;
@@ -54,4 +47,41 @@ pub(super) async fn plan(ctx: &Ctx<'_>, state: &mut TaskState) -> Result<Planned
         usage,
         frame_before,
     })
+}
+
+/// The steps so far, one line each with how it went: a failed action's error, or what the
+/// Action Reflector found (the reference shows each step's own success or failure).
+fn history(state: &TaskState, contract: &CoordinateContract) -> String {
+    let checks = state.summaries.iter().map(|s| s.action_reflection.as_ref());
+    state
+        .records
+        .iter()
+        .zip(checks.chain(std::iter::repeat(None)))
+        .map(|(r, check)| {
+            let line = history_line(r.step, &r.description, &r.action, contract);
+            format!("{line} => {}", outcome(&r.execution, check))
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn outcome(execution: &StepExecution, check: Option<&ActionReflection>) -> String {
+    if let StepExecution::Failed { error } = execution {
+        return format!("failed: {}", error.trim());
+    }
+    let Some(check) = check else {
+        return "done".to_owned();
+    };
+    let error = check.error.as_deref().map(str::trim).unwrap_or_default();
+    let verdict = match check.verdict {
+        ActionVerdict::Success => return "success (checked)".to_owned(),
+        ActionVerdict::WrongPage => "wrong page",
+        ActionVerdict::NoChange => "no change",
+        ActionVerdict::Uncertain => return "done (the check could not tell)".to_owned(),
+    };
+    if error.is_empty() {
+        format!("failed ({verdict})")
+    } else {
+        format!("failed ({verdict}): {error}")
+    }
 }

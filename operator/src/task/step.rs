@@ -4,7 +4,8 @@
 
 use mobileuse_protocol::{
     Action, ActionReflection, ActionVerdict, FrameMeta, GlobalVerdict, ReflectionLevel,
-    ReflectionRecord, StepRecord, StepSummary, TaskEventKind, TaskOutcome, TerminateStatus,
+    ReflectionRecord, StepExecution, StepRecord, StepSummary, TaskEventKind, TaskOutcome,
+    TerminateStatus,
 };
 
 use super::device::{self, Executed};
@@ -19,11 +20,21 @@ pub(super) async fn execute(
     planned: Planned,
 ) -> Result<Next, TaskError> {
     let shared = ctx.shared;
+    let refusal = pre_reflect(state, &planned);
     let Executed {
         execution,
         frame_after,
         mut feedback,
-    } = device::execute(ctx, &planned).await?;
+    } = match &refusal {
+        Some(refusal) => Executed {
+            execution: StepExecution::Failed {
+                error: refusal.clone(),
+            },
+            frame_after: planned.frame_before.clone(),
+            feedback: Some(refusal.clone()),
+        },
+        None => device::execute(ctx, &planned).await?,
+    };
     let record = StepRecord {
         task_id: state.request.task_id.clone(),
         step: planned.step,
@@ -45,10 +56,20 @@ pub(super) async fn execute(
         Action::Terminate { status } => {
             check_terminate(shared, state, &planned, *status, &mut feedback).await
         }
+        // As in the reference, an answer ends a question-answering task.
+        Action::Answer { text } => Next::Finish(
+            TaskOutcome::Success,
+            format!("the operator answered: {}", text.trim()),
+        ),
         _ => Next::Continue,
     };
+    let checked = Checked {
+        frame_after: &frame_after,
+        executed: refusal.is_none(),
+        next: &next,
+    };
     let (summary, reflections, action_reflection) =
-        reflect(shared, state, &planned, &frame_after, &next, &mut feedback).await;
+        reflect(shared, state, &planned, checked, &mut feedback).await;
     let progress = progress::update(shared, state, &summary, reflections).await;
     let done = Done {
         record,
@@ -113,6 +134,54 @@ fn add_feedback(feedback: &mut Option<String>, line: String) {
     });
 }
 
+/// What the reflections of a step look at besides the plan.
+struct Checked<'a> {
+    frame_after: &'a FrameMeta,
+    /// Whether the action was sent (a pre-reflection refusal was not: nothing to check).
+    executed: bool,
+    next: &'a Next,
+}
+
+/// Pre-reflection, as in the reference: a `type` right after a `type`, with no tap between,
+/// is not sent; the model is told to tap the field first (the second text would otherwise
+/// land in whatever field kept the focus, or nowhere).
+fn pre_reflect(state: &TaskState, planned: &Planned) -> Option<String> {
+    let previous = state.records.last().map(|r| &r.action);
+    match (previous, &planned.action) {
+        (Some(Action::Type { .. }), Action::Type { .. }) => Some(
+            "Not executed: you typed in the previous step and have not tapped a field since. \
+             Tap the field you want to type into first, then type."
+                .to_owned(),
+        ),
+        _ => None,
+    }
+}
+
+/// What the operator hears of an action check. As in the reference, only a wrong page or no
+/// change goes back, as advice the operator may overrule; `uncertain` (an unreadable reply
+/// included) and success say nothing.
+fn check_feedback(reflection: &ActionReflection) -> Option<String> {
+    let what = match reflection.verdict {
+        ActionVerdict::WrongPage => "it led to the wrong page",
+        ActionVerdict::NoChange => "it changed nothing on the screen",
+        ActionVerdict::Success | ActionVerdict::Uncertain => return None,
+    };
+    let error = reflection
+        .error
+        .as_deref()
+        .map(str::trim)
+        .unwrap_or_default();
+    let detail = if error.is_empty() {
+        String::new()
+    } else {
+        format!(": {error}")
+    };
+    Some(format!(
+        "A check of your last action found a problem ({what}){detail}. If you are sure the \
+         action did what you meant, you may ignore this."
+    ))
+}
+
 /// Action reflection on demand, then trajectory reflection when a trigger fires (unless the
 /// task is ending). Returns the step's summary, the reflection records for the progressor,
 /// and the action reflection for the history.
@@ -120,27 +189,21 @@ async fn reflect(
     shared: &Shared,
     state: &mut TaskState,
     planned: &Planned,
-    frame_after: &FrameMeta,
-    next: &Next,
+    Checked {
+        frame_after,
+        executed,
+        next,
+    }: Checked<'_>,
     feedback: &mut Option<String>,
 ) -> (StepSummary, Vec<ReflectionRecord>, Option<ActionReflection>) {
     let mut reflections = Vec::new();
-    let action_reflection = if planned.action.runs_on_device() {
+    let action_reflection = if planned.action.runs_on_device() && executed {
         reflection::action(shared, state, planned, frame_after, &mut reflections).await
     } else {
         None
     };
-    if let Some(reflection) = &action_reflection {
-        if reflection.verdict != ActionVerdict::Success {
-            let error = reflection
-                .error
-                .clone()
-                .unwrap_or_else(|| format!("{:?}", reflection.verdict));
-            add_feedback(
-                feedback,
-                format!("A check of your last action found a problem: {error}"),
-            );
-        }
+    if let Some(line) = action_reflection.as_ref().and_then(check_feedback) {
+        add_feedback(feedback, line);
     }
     let summary = StepSummary {
         step: planned.step,
@@ -184,4 +247,110 @@ async fn finish(
     }
     publish_event(&shared.bus, state, TaskEventKind::StepFinished { step }).await;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mobileuse_protocol::{
+        ActionId, DeviceSerial, FrameId, ImageFormat, ModelUsage, Point, TaskId, TaskOptions,
+        TaskRequest,
+    };
+
+    fn state_after(actions: &[Action]) -> TaskState {
+        let task_id = TaskId::new("t1").unwrap();
+        let mut state = TaskState::new(TaskRequest {
+            task_id: task_id.clone(),
+            instruction: "Create a note".into(),
+            device: DeviceSerial::new("emulator-5554").unwrap(),
+            options: TaskOptions::default(),
+        });
+        for (i, action) in actions.iter().enumerate() {
+            state.records.push(StepRecord {
+                task_id: task_id.clone(),
+                step: i as u32,
+                thought: String::new(),
+                description: String::new(),
+                action: action.clone(),
+                action_id: ActionId::random(),
+                confidence: None,
+                frame_before: FrameId::new("f0").unwrap(),
+                frame_after: None,
+                execution: StepExecution::Executed,
+                knowledge_used: vec![],
+                usage: ModelUsage::default(),
+            });
+        }
+        state
+    }
+
+    fn planned(action: Action) -> Planned {
+        Planned {
+            step: 9,
+            thought: String::new(),
+            description: String::new(),
+            action,
+            action_id: ActionId::random(),
+            confidence: None,
+            usage: ModelUsage::default(),
+            frame_before: FrameMeta {
+                frame_id: FrameId::new("f1").unwrap(),
+                device: DeviceSerial::new("emulator-5554").unwrap(),
+                format: ImageFormat::Png,
+                width: 1080,
+                height: 2400,
+                captured_at_ms: 1,
+                capture_method: "screencap-raw".into(),
+                content_hash: None,
+            },
+        }
+    }
+
+    #[test]
+    fn a_second_type_with_no_tap_between_is_refused_before_it_is_sent() {
+        // The reference's pre-reflection: two `type` actions in a row are refused and the
+        // model is told to tap the field first.
+        let typed = || Action::Type {
+            text: "milk".into(),
+        };
+        let tap = Action::Click {
+            coordinate: Point { x: 540, y: 900 },
+        };
+        let refusal = pre_reflect(&state_after(&[tap.clone(), typed()]), &planned(typed()));
+        assert!(refusal.is_some_and(|r| r.contains("Tap the field")));
+        assert_eq!(
+            pre_reflect(&state_after(&[typed(), tap.clone()]), &planned(typed())),
+            None
+        );
+        assert_eq!(pre_reflect(&state_after(&[]), &planned(typed())), None);
+        assert_eq!(pre_reflect(&state_after(&[typed()]), &planned(tap)), None);
+        let clear = Action::ClearText;
+        assert_eq!(
+            pre_reflect(&state_after(&[typed(), clear]), &planned(typed())),
+            None
+        );
+    }
+
+    fn check(verdict: ActionVerdict, error: Option<&str>) -> Option<String> {
+        check_feedback(&ActionReflection {
+            verdict,
+            error: error.map(str::to_owned),
+            changed: vec![],
+        })
+    }
+
+    #[test]
+    fn only_wrong_page_and_no_change_reach_the_prompt_as_advice_it_may_ignore() {
+        // DESIGN.md section 1 (the paper's Action Reflector): only B and C go back to the
+        // Operator, as feedback it may ignore; D (uncertain, an unreadable reply) is dropped.
+        let wrong = check(ActionVerdict::WrongPage, Some("Contacts opened")).unwrap();
+        assert!(wrong.contains("found a problem") && wrong.contains("Contacts opened"));
+        assert!(wrong.contains("wrong page") && wrong.contains("may ignore"));
+        let none = check(ActionVerdict::NoChange, None).unwrap();
+        assert!(none.contains("changed nothing") && none.contains("may ignore"));
+        assert_eq!(check(ActionVerdict::Uncertain, Some("cannot tell")), None);
+        let unreadable = "the action check's reply could not be read: ???";
+        assert_eq!(check(ActionVerdict::Uncertain, Some(unreadable)), None);
+        assert_eq!(check(ActionVerdict::Success, None), None);
+    }
 }
