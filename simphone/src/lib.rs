@@ -15,14 +15,18 @@
 //!   the [`adb::Device`] trait.
 //! - [`shell`]: the phone's `/system/bin/sh`. [`shell::words`] splits a command line the way
 //!   `sh -c` does (quotes, escapes, `;`, `&&`, `||`, `|`, redirections); [`shell::Shell`]
-//!   answers `input`, `am`, `pm`, `cmd package`, `dumpsys`, `wm`, `getprop`, `settings`,
-//!   `ime`, `uiautomator`, `screencap`, `monkey`, `date`, a few coreutils, and `simctl`
-//!   (state, reset, load, clock, faults) with the output formats of a real phone.
+//!   runs it and hands each command to its tool, one file each: `input`, `am`, `pm`, `cmd`,
+//!   `dumpsys`, `wm`, `getprop`, `settings`, `ime`, `uiautomator`, `screencap`, `monkey`,
+//!   a few coreutils, and `simctl` (state, reset, load, clock, faults), with the output
+//!   formats of a real phone.
 //! - [`phone`]: the device. [`phone::state`] is the observable state (the JSON of
-//!   `simctl state`) and the app table; [`phone::screens`] lays each screen out as a view tree;
-//!   [`phone::Phone`] turns touches, keys, text and intents into state changes and caches the
-//!   rendered frame until the state changes.
-//! - [`ui`]: the view tree used three ways: drawn, hit-tested, and dumped as `window_dump.xml`.
+//!   `simctl state`) and [`phone::packages`] the app table; [`phone::apps`] holds one file
+//!   per app (its screens, dialogs and what touching them does) and [`phone::system`] the
+//!   status bar, navigation bar, keyboards and recents, all built from [`phone::widgets`]
+//!   and put together by [`phone::layout`]; [`phone::Phone`] turns touches, keys, text and
+//!   intents into state changes and caches the rendered frame until the state changes.
+//! - [`ui`]: the view tree used three ways: drawn, hit-tested, and dumped as `window_dump.xml`;
+//!   generic over what a touch does, so it sits below the phone.
 //! - [`render`]: pixels, with `tiny-skia` and `fontdue` over the bundled DejaVu Sans
 //!   (`assets/`, Bitstream Vera licence); raw `screencap` and PNG encoding.
 //! - [`fault`]: fault injection (drop the connection after N commands, delay responses,

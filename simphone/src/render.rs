@@ -250,9 +250,9 @@ impl Renderer {
     }
 
     /// Renders a tree onto a `width` x `height` frame with `background`.
-    pub fn render(
+    pub fn render<A, S>(
         &self,
-        roots: &[&Node],
+        roots: &[&Node<A, S>],
         width: u32,
         height: u32,
         background: Color,
@@ -297,29 +297,81 @@ impl Renderer {
         pb.quad_to(x1, y1, x1 + rad, y1);
         pb.close();
         if let Some(path) = pb.finish() {
-            pixmap.fill_path(
-                &path,
-                &sk_paint(color),
-                FillRule::Winding,
-                Transform::identity(),
-                None,
-            );
+            Self::fill_path(pixmap, &path, color);
         }
+    }
+
+    fn fill_path(pixmap: &mut Pixmap, path: &tiny_skia::Path, color: Color) {
+        pixmap.fill_path(
+            path,
+            &sk_paint(color),
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
     }
 
     fn fill_circle(pixmap: &mut Pixmap, cx: f32, cy: f32, radius: f32, color: Color) {
         if let Some(path) = PathBuilder::from_circle(cx, cy, radius) {
-            pixmap.fill_path(
-                &path,
-                &sk_paint(color),
-                FillRule::Winding,
-                Transform::identity(),
-                None,
-            );
+            Self::fill_path(pixmap, &path, color);
         }
     }
 
-    fn draw_node(&self, pixmap: &mut Pixmap, node: &Node) {
+    /// A switch: a rounded track and a shadowed thumb, right and blue when on.
+    fn paint_switch(pixmap: &mut Pixmap, b: Rect, on: bool) {
+        let h = b.height() as f32;
+        let track = Rect::new(
+            b.x1,
+            b.y1 + (h * 0.25) as i32,
+            b.x2,
+            b.y2 - (h * 0.25) as i32,
+        );
+        let (track_c, thumb_c) = if on {
+            (Color(138, 180, 248), Color::ACCENT)
+        } else {
+            (Color(189, 193, 198), Color(241, 241, 241))
+        };
+        Self::fill_rounded(pixmap, track, h, track_c);
+        let r = h * 0.42;
+        let cx = if on { b.x2 as f32 - r } else { b.x1 as f32 + r };
+        Self::fill_circle(
+            pixmap,
+            cx,
+            b.y1 as f32 + h / 2.0,
+            r + 2.0,
+            Color(160, 160, 160),
+        );
+        Self::fill_circle(pixmap, cx, b.y1 as f32 + h / 2.0, r, thumb_c);
+    }
+
+    /// A slider at `v` (0..=1): the track, blue up to the thumb.
+    fn paint_slider(pixmap: &mut Pixmap, b: Rect, v: f32) {
+        let h = b.height();
+        let cy = b.y1 + h / 2;
+        let v = v.clamp(0.0, 1.0);
+        let split = b.x1 + ((b.width() as f32) * v) as i32;
+        Self::fill_rounded(
+            pixmap,
+            Rect::new(b.x1, cy - 6, b.x2, cy + 6),
+            6.0,
+            Color(189, 193, 198),
+        );
+        Self::fill_rounded(
+            pixmap,
+            Rect::new(b.x1, cy - 6, split.max(b.x1 + 1), cy + 6),
+            6.0,
+            Color::ACCENT,
+        );
+        Self::fill_circle(
+            pixmap,
+            split as f32,
+            cy as f32,
+            h as f32 * 0.3,
+            Color::ACCENT,
+        );
+    }
+
+    fn draw_node<A, S>(&self, pixmap: &mut Pixmap, node: &Node<A, S>) {
         let b = node.bounds;
         if b.is_empty() {
             return;
@@ -338,56 +390,8 @@ impl Renderer {
                     c,
                 );
             }
-            Paint::Switch(on) => {
-                let h = b.height() as f32;
-                let track = Rect::new(
-                    b.x1,
-                    b.y1 + (h * 0.25) as i32,
-                    b.x2,
-                    b.y2 - (h * 0.25) as i32,
-                );
-                let (track_c, thumb_c) = if on {
-                    (Color(138, 180, 248), Color::ACCENT)
-                } else {
-                    (Color(189, 193, 198), Color(241, 241, 241))
-                };
-                Self::fill_rounded(pixmap, track, h, track_c);
-                let r = h * 0.42;
-                let cx = if on { b.x2 as f32 - r } else { b.x1 as f32 + r };
-                Self::fill_circle(
-                    pixmap,
-                    cx,
-                    b.y1 as f32 + h / 2.0,
-                    r + 2.0,
-                    Color(160, 160, 160),
-                );
-                Self::fill_circle(pixmap, cx, b.y1 as f32 + h / 2.0, r, thumb_c);
-            }
-            Paint::Slider(v) => {
-                let h = b.height();
-                let cy = b.y1 + h / 2;
-                let v = v.clamp(0.0, 1.0);
-                let split = b.x1 + ((b.width() as f32) * v) as i32;
-                Self::fill_rounded(
-                    pixmap,
-                    Rect::new(b.x1, cy - 6, b.x2, cy + 6),
-                    6.0,
-                    Color(189, 193, 198),
-                );
-                Self::fill_rounded(
-                    pixmap,
-                    Rect::new(b.x1, cy - 6, split.max(b.x1 + 1), cy + 6),
-                    6.0,
-                    Color::ACCENT,
-                );
-                Self::fill_circle(
-                    pixmap,
-                    split as f32,
-                    cy as f32,
-                    h as f32 * 0.3,
-                    Color::ACCENT,
-                );
-            }
+            Paint::Switch(on) => Self::paint_switch(pixmap, b, on),
+            Paint::Slider(v) => Self::paint_slider(pixmap, b, v),
             Paint::Scrim => {
                 if let Some(rect) =
                     tiny_skia::Rect::from_ltrb(b.x1 as f32, b.y1 as f32, b.x2 as f32, b.y2 as f32)
@@ -413,7 +417,7 @@ impl Renderer {
         }
     }
 
-    fn draw_text(&self, pixmap: &mut Pixmap, node: &Node) {
+    fn draw_text<A, S>(&self, pixmap: &mut Pixmap, node: &Node<A, S>) {
         let (text, color) = if node.text.is_empty() {
             (&node.hint, Color::HINT)
         } else {
@@ -500,8 +504,8 @@ mod tests {
     #[test]
     fn text_changes_pixels_and_raw_header_is_right() {
         let r = Renderer::new().expect("font");
-        let blank = Node::frame(Rect::new(0, 0, 200, 100));
-        let text = Node::frame(Rect::new(0, 0, 200, 100)).child(Node::label(
+        let blank: Node = Node::frame(Rect::new(0, 0, 200, 100));
+        let text: Node = Node::frame(Rect::new(0, 0, 200, 100)).child(Node::label(
             Rect::new(0, 0, 200, 100),
             "Hello",
             40.0,

@@ -1,8 +1,9 @@
 //! The view tree every screen is built as. One tree serves three readers: the renderer
 //! (paint and text), touch dispatch (hit testing of `on_tap` / `on_long_press`), and
 //! `uiautomator dump` (the `window_dump.xml` attributes).
-
-use crate::phone::Action;
+//!
+//! The tree knows nothing of the phone: what a touch does (`A`) and which scroll region a
+//! drag moves (`S`) are type parameters that the phone fills in.
 
 /// An opaque colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -135,9 +136,10 @@ impl Default for TextStyle {
     }
 }
 
-/// One view. Field names follow the `window_dump.xml` attributes.
-#[derive(Debug, Clone, Default)]
-pub struct Node {
+/// One view. Field names follow the `window_dump.xml` attributes. `A` is what a touch on it
+/// does; `S` names the scroll region a drag on it moves.
+#[derive(Debug, Clone)]
+pub struct Node<A = (), S = ()> {
     /// Android class name, e.g. `android.widget.TextView`.
     pub class: &'static str,
     /// Text shown and dumped.
@@ -169,26 +171,44 @@ pub struct Node {
     /// Set when a touch on it must go nowhere (a banner, a dialog scrim).
     pub swallows_touch: bool,
     /// The scroll region a drag starting on it moves.
-    pub scroll_key: Option<crate::phone::ScrollKey>,
+    pub scroll_key: Option<S>,
     /// What a tap does.
-    pub on_tap: Option<Action>,
+    pub on_tap: Option<A>,
     /// What a long press does.
-    pub on_long_press: Option<Action>,
+    pub on_long_press: Option<A>,
     /// Background.
     pub paint: Paint,
     /// Text drawing.
     pub style: TextStyle,
     /// Children, drawn after (above) the parent, in order.
-    pub children: Vec<Node>,
+    pub children: Vec<Node<A, S>>,
 }
 
-impl Node {
-    /// A node of `class` covering `bounds`.
+impl<A, S> Node<A, S> {
+    /// A node of `class` covering `bounds`, with nothing else set.
     pub fn new(class: &'static str, bounds: Rect) -> Self {
         Self {
             class,
+            text: String::new(),
+            hint: String::new(),
+            resource_id: String::new(),
+            content_desc: String::new(),
             bounds,
-            ..Self::default()
+            clickable: false,
+            checkable: false,
+            checked: false,
+            focusable: false,
+            focused: false,
+            scrollable: false,
+            long_clickable: false,
+            selected: false,
+            swallows_touch: false,
+            scroll_key: None,
+            on_tap: None,
+            on_long_press: None,
+            paint: Paint::None,
+            style: TextStyle::default(),
+            children: Vec::new(),
         }
     }
 
@@ -222,14 +242,14 @@ impl Node {
     }
 
     /// Makes it clickable with `action`.
-    pub fn tap(mut self, action: Action) -> Self {
+    pub fn tap(mut self, action: A) -> Self {
         self.clickable = true;
         self.on_tap = Some(action);
         self
     }
 
     /// Makes it long-clickable with `action`.
-    pub fn long_press(mut self, action: Action) -> Self {
+    pub fn long_press(mut self, action: A) -> Self {
         self.long_clickable = true;
         self.on_long_press = Some(action);
         self
@@ -248,52 +268,18 @@ impl Node {
     }
 
     /// Adds a child.
-    pub fn child(mut self, child: Node) -> Self {
+    pub fn child(mut self, child: Node<A, S>) -> Self {
         self.children.push(child);
         self
     }
 
     /// Adds a child in place.
-    pub fn push(&mut self, child: Node) {
+    pub fn push(&mut self, child: Node<A, S>) {
         self.children.push(child);
     }
 
-    /// The top-most node under the point that handles or swallows touches, with the action
-    /// a tap (or long press, when `long`) would run.
-    pub fn hit(&self, x: i32, y: i32, long: bool) -> Option<(&Node, Option<Action>)> {
-        if !self.bounds.contains(x, y) {
-            return None;
-        }
-        for child in self.children.iter().rev() {
-            if let Some(found) = child.hit(x, y, long) {
-                return Some(found);
-            }
-        }
-        let action = if long {
-            self.on_long_press.clone().or_else(|| self.on_tap.clone())
-        } else {
-            self.on_tap.clone()
-        };
-        if action.is_some() || self.swallows_touch {
-            return Some((self, action));
-        }
-        None
-    }
-
-    /// The innermost scroll region under the point.
-    pub fn scroll_at(&self, x: i32, y: i32) -> Option<crate::phone::ScrollKey> {
-        if !self.bounds.contains(x, y) {
-            return None;
-        }
-        self.children
-            .iter()
-            .rev()
-            .find_map(|c| c.scroll_at(x, y))
-            .or(self.scroll_key)
-    }
-
     /// The top-most node under the point (any node), for sliders and drags.
-    pub fn node_at(&self, x: i32, y: i32) -> Option<&Node> {
+    pub fn node_at(&self, x: i32, y: i32) -> Option<&Node<A, S>> {
         if !self.bounds.contains(x, y) {
             return None;
         }
@@ -305,7 +291,7 @@ impl Node {
     }
 
     /// Finds the first node (depth first) whose resource id ends with `suffix`.
-    pub fn find_id(&self, suffix: &str) -> Option<&Node> {
+    pub fn find_id(&self, suffix: &str) -> Option<&Node<A, S>> {
         if !self.resource_id.is_empty() && self.resource_id.ends_with(suffix) {
             return Some(self);
         }
@@ -313,7 +299,7 @@ impl Node {
     }
 
     /// Finds the first node (depth first) whose text equals `text`.
-    pub fn find_text(&self, text: &str) -> Option<&Node> {
+    pub fn find_text(&self, text: &str) -> Option<&Node<A, S>> {
         if self.text == text {
             return Some(self);
         }
@@ -365,6 +351,42 @@ impl Node {
     }
 }
 
+impl<A: Clone, S: Copy> Node<A, S> {
+    /// The top-most node under the point that handles or swallows touches, with the action
+    /// a tap (or long press, when `long`) would run.
+    pub fn hit(&self, x: i32, y: i32, long: bool) -> Option<(&Node<A, S>, Option<A>)> {
+        if !self.bounds.contains(x, y) {
+            return None;
+        }
+        for child in self.children.iter().rev() {
+            if let Some(found) = child.hit(x, y, long) {
+                return Some(found);
+            }
+        }
+        let action = if long {
+            self.on_long_press.clone().or_else(|| self.on_tap.clone())
+        } else {
+            self.on_tap.clone()
+        };
+        if action.is_some() || self.swallows_touch {
+            return Some((self, action));
+        }
+        None
+    }
+
+    /// The innermost scroll region under the point.
+    pub fn scroll_at(&self, x: i32, y: i32) -> Option<S> {
+        if !self.bounds.contains(x, y) {
+            return None;
+        }
+        self.children
+            .iter()
+            .rev()
+            .find_map(|c| c.scroll_at(x, y))
+            .or(self.scroll_key)
+    }
+}
+
 /// Escapes text for an XML attribute value.
 pub fn xml_escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
@@ -386,9 +408,14 @@ pub fn xml_escape(text: &str) -> String {
 mod tests {
     use super::*;
 
+    #[derive(Debug, Clone, PartialEq)]
+    enum Action {
+        NavHome,
+    }
+
     #[test]
     fn hit_prefers_topmost_and_swallowing_nodes() {
-        let mut root = Node::frame(Rect::new(0, 0, 100, 100));
+        let mut root: Node<Action> = Node::frame(Rect::new(0, 0, 100, 100));
         root.push(Node::frame(Rect::new(0, 0, 100, 100)).tap(Action::NavHome));
         let mut banner = Node::frame(Rect::new(0, 0, 100, 20));
         banner.swallows_touch = true;
@@ -404,7 +431,7 @@ mod tests {
 
     #[test]
     fn dump_has_real_format() {
-        let root = Node::frame(Rect::new(0, 0, 10, 10))
+        let root: Node = Node::frame(Rect::new(0, 0, 10, 10))
             .child(Node::label(Rect::new(1, 2, 3, 4), "a<b \"c\"", 10.0, Color::TEXT).id("p:id/t"));
         let xml = root.dump_xml("p", 0);
         assert!(xml.starts_with("<?xml version='1.0' encoding='UTF-8' standalone='yes' ?><hierarchy rotation=\"0\"><node index=\"0\" text=\"\""));
