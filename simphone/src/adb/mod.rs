@@ -1,11 +1,16 @@
-//! The ADB device side: framing ([`packet`]), the per-connection stream multiplexer
-//! ([`server`]), the service names the host opens ([`service`]) and the shell protocol v2
-//! packets ([`shell_v2`]).
+//! The ADB device side: framing ([`packet`]), accepting and running host connections
+//! ([`server`]), each connection's packet dispatch (`conn`), its streams with adbd's flow
+//! control (`stream`), the service names the host opens ([`service`]), what runs on a stream
+//! (`session`: one command, or an interactive shell) and the shell protocol v2 packets
+//! ([`shell_v2`]).
 
+mod conn;
 pub mod packet;
 pub mod server;
 pub mod service;
+mod session;
 pub mod shell_v2;
+mod stream;
 
 use std::future::Future;
 use std::pin::Pin;

@@ -1,47 +1,28 @@
-//! The device end of ADB over TCP: accepts host connections, answers `CNXN`, and multiplexes
-//! streams (`OPEN`/`OKAY`/`WRTE`/`CLSE`) with adbd's flow control: at most one `WRTE` in
-//! flight per stream until the host's `OKAY`.
-//!
-//! Each connection has one reader loop (this task), one writer task fed by a channel, and
-//! one task per open stream. Malformed input closes the connection with a logged reason;
-//! it never panics.
+//! The device end of ADB over TCP: accepts host connections and runs each one: a writer
+//! task fed by a channel, a frame reader task, and this loop, which hands each packet to
+//! the connection's dispatch ([`super::conn`]) and stops on shutdown or a dropped-connection
+//! fault. Streams ([`super::stream`]) run the services ([`super::session`]) in tasks of their
+//! own. Malformed input closes the connection with a logged reason; it never panics.
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use thiserror::Error;
 use tokio::io::{AsyncReadExt, AsyncWriteExt, BufReader};
+use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{mpsc, watch, Notify};
-use tokio::task::JoinSet;
+use tokio::task::{JoinHandle, JoinSet};
 use tracing::{debug, info, warn};
 
-use super::packet::{
-    command_name, FrameError, Header, Packet, A_AUTH, A_CLSE, A_CNXN, A_OKAY, A_OPEN, A_STLS,
-    A_WRTE, HEADER_LEN, MAX_PAYLOAD, VERSION_MIN, VERSION_SKIP_CHECKSUM,
-};
-use super::service::{self, Service, ShellFraming};
-use super::{shell_v2, CommandOutput, Device};
-use crate::fault::{CommandFate, Faults};
-
-/// Largest shell-v2 packet body we emit; keeps each packet well inside any host buffer.
-const SHELL_V2_CHUNK: usize = 64 * 1024 - 5;
-
-/// Why a host connection ended.
-#[derive(Debug, Error)]
-pub enum ConnectionError {
-    /// Socket error.
-    #[error("i/o: {0}")]
-    Io(#[from] std::io::Error),
-    /// The host sent something that is not ADB.
-    #[error("malformed packet: {0}")]
-    Frame(#[from] FrameError),
-    /// The host asked for something we do not speak.
-    #[error("unsupported: {0}")]
-    Unsupported(&'static str),
-}
+use super::conn::Conn;
+pub use super::conn::ConnectionError;
+use super::packet::{Header, Packet, HEADER_LEN, MAX_PAYLOAD};
+use super::session::Runner;
+use super::stream::{lock_table, StreamTable};
+use super::Device;
+use crate::fault::Faults;
 
 /// Accepts host connections until `shutdown` turns true.
 pub async fn serve(
@@ -91,23 +72,6 @@ async fn stopped(rx: &mut watch::Receiver<bool>) {
     }
 }
 
-/// What the reader loop forwards to a stream's task.
-#[derive(Debug)]
-enum StreamEvent {
-    /// The host consumed our last `WRTE`.
-    Okay,
-    /// The host wrote bytes to the stream.
-    Data(Vec<u8>),
-}
-
-type StreamTable = Arc<Mutex<HashMap<u32, mpsc::UnboundedSender<StreamEvent>>>>;
-
-fn lock_table(
-    table: &StreamTable,
-) -> std::sync::MutexGuard<'_, HashMap<u32, mpsc::UnboundedSender<StreamEvent>>> {
-    table.lock().unwrap_or_else(PoisonError::into_inner)
-}
-
 /// Serves one host connection.
 pub async fn handle_connection(
     socket: TcpStream,
@@ -116,55 +80,23 @@ pub async fn handle_connection(
     mut shutdown: watch::Receiver<bool>,
 ) -> Result<(), ConnectionError> {
     socket.set_nodelay(true)?;
-    let (read_half, mut write_half) = socket.into_split();
-    let mut reader = BufReader::with_capacity(256 * 1024, read_half);
-    let (out_tx, mut out_rx) = mpsc::channel::<Packet>(64);
+    let (read_half, write_half) = socket.into_split();
     let with_checksum = Arc::new(AtomicBool::new(false));
-
-    let writer_checksum = Arc::clone(&with_checksum);
-    let writer = tokio::spawn(async move {
-        while let Some(packet) = out_rx.recv().await {
-            let bytes = packet.encode(writer_checksum.load(Ordering::SeqCst));
-            if let Err(e) = write_half.write_all(&bytes).await {
-                debug!(error = %e, "write to host failed");
-                break;
-            }
-        }
-        let _ = write_half.shutdown().await;
-    });
-
+    let (out, writer) = spawn_writer(write_half, Arc::clone(&with_checksum));
+    let (mut frames, frame_reader) = spawn_frame_reader(read_half);
     let drop_now = Arc::new(Notify::new());
     let streams: StreamTable = Arc::new(Mutex::new(HashMap::new()));
     let mut tasks = JoinSet::new();
-    let mut conn = Conn {
-        device,
-        faults,
-        out: out_tx,
-        streams: Arc::clone(&streams),
-        drop_now: Arc::clone(&drop_now),
+    let mut conn = Conn::new(
+        Runner {
+            device,
+            faults,
+            drop_now: Arc::clone(&drop_now),
+        },
+        out,
+        Arc::clone(&streams),
         with_checksum,
-        version: 0,
-        max_payload: MAX_PAYLOAD,
-        next_local_id: 1,
-    };
-
-    // Reading is not cancel-safe, so it runs in its own task and hands over whole frames.
-    let (frames_tx, mut frames) = mpsc::channel::<Result<(Header, Vec<u8>), ConnectionError>>(16);
-    let frame_reader = tokio::spawn(async move {
-        loop {
-            let frame = read_frame(&mut reader).await;
-            let end = !matches!(frame, Ok(Some(_)));
-            let item = match frame {
-                Ok(Some(frame)) => Ok(frame),
-                Ok(None) => break,
-                Err(e) => Err(e),
-            };
-            if frames_tx.send(item).await.is_err() || end {
-                break;
-            }
-        }
-    });
-
+    );
     let result = loop {
         let frame = tokio::select! {
             frame = frames.recv() => frame,
@@ -176,15 +108,7 @@ pub async fn handle_connection(
             Some(_) = tasks.join_next(), if !tasks.is_empty() => continue,
         };
         let Some(frame) = frame else { break Ok(()) };
-        let packet = frame.and_then(|(header, data)| {
-            // Old hosts (before 0x01000001) checksum every payload; so may a host before CNXN.
-            let verify = if conn.version == 0 {
-                header.data_check != 0
-            } else {
-                conn.version < VERSION_SKIP_CHECKSUM
-            };
-            Ok(Packet::from_parts(header, data, verify)?)
-        });
+        let packet = frame.and_then(|(header, data)| conn.decode(header, data));
         match packet {
             Ok(packet) => {
                 if let Err(e) = conn.dispatch(packet, &mut tasks).await {
@@ -202,9 +126,54 @@ pub async fn handle_connection(
     result
 }
 
+/// The writer task: sends the packets queued on the returned channel, with checksums
+/// while `with_checksum` says the host wants them.
+fn spawn_writer(
+    mut write_half: OwnedWriteHalf,
+    with_checksum: Arc<AtomicBool>,
+) -> (mpsc::Sender<Packet>, JoinHandle<()>) {
+    let (out_tx, mut out_rx) = mpsc::channel::<Packet>(64);
+    let writer = tokio::spawn(async move {
+        while let Some(packet) = out_rx.recv().await {
+            let bytes = packet.encode(with_checksum.load(Ordering::SeqCst));
+            if let Err(e) = write_half.write_all(&bytes).await {
+                debug!(error = %e, "write to host failed");
+                break;
+            }
+        }
+        let _ = write_half.shutdown().await;
+    });
+    (out_tx, writer)
+}
+
+/// What the frame reader hands over: a whole frame, or why reading stopped.
+type FrameResult = Result<(Header, Vec<u8>), ConnectionError>;
+
+/// The frame reader task. Reading is not cancel-safe, so it runs in its own task and hands
+/// over whole frames; the channel closes at a clean end of stream.
+fn spawn_frame_reader(read_half: OwnedReadHalf) -> (mpsc::Receiver<FrameResult>, JoinHandle<()>) {
+    let mut reader = BufReader::with_capacity(256 * 1024, read_half);
+    let (frames_tx, frames) = mpsc::channel::<FrameResult>(16);
+    let frame_reader = tokio::spawn(async move {
+        loop {
+            let frame = read_frame(&mut reader).await;
+            let end = !matches!(frame, Ok(Some(_)));
+            let item = match frame {
+                Ok(Some(frame)) => Ok(frame),
+                Ok(None) => break,
+                Err(e) => Err(e),
+            };
+            if frames_tx.send(item).await.is_err() || end {
+                break;
+            }
+        }
+    });
+    (frames, frame_reader)
+}
+
 /// Reads one frame (header and payload); `Ok(None)` on a clean EOF between frames.
 async fn read_frame(
-    reader: &mut BufReader<tokio::net::tcp::OwnedReadHalf>,
+    reader: &mut BufReader<OwnedReadHalf>,
 ) -> Result<Option<(Header, Vec<u8>)>, ConnectionError> {
     let mut head = [0u8; HEADER_LEN];
     match reader.read_exact(&mut head).await {
@@ -218,400 +187,13 @@ async fn read_frame(
     Ok(Some((header, data)))
 }
 
-struct Conn {
-    device: Arc<dyn Device>,
-    faults: Arc<Faults>,
-    out: mpsc::Sender<Packet>,
-    streams: StreamTable,
-    drop_now: Arc<Notify>,
-    with_checksum: Arc<AtomicBool>,
-    /// Negotiated protocol version, 0 before CNXN.
-    version: u32,
-    /// Negotiated payload limit for what we send.
-    max_payload: u32,
-    next_local_id: u32,
-}
-
-impl Conn {
-    async fn send(&self, packet: Packet) -> Result<(), ConnectionError> {
-        self.out
-            .send(packet)
-            .await
-            .map_err(|_| ConnectionError::Io(std::io::ErrorKind::BrokenPipe.into()))
-    }
-
-    async fn dispatch(
-        &mut self,
-        packet: Packet,
-        tasks: &mut JoinSet<()>,
-    ) -> Result<(), ConnectionError> {
-        debug!(
-            cmd = command_name(packet.command),
-            arg0 = packet.arg0,
-            arg1 = packet.arg1,
-            len = packet.data.len(),
-            "from host"
-        );
-        match packet.command {
-            A_CNXN => {
-                let host_version = packet.arg0;
-                if host_version < VERSION_MIN {
-                    return Err(ConnectionError::Unsupported(
-                        "protocol version older than 0x01000000",
-                    ));
-                }
-                self.version = host_version.min(VERSION_SKIP_CHECKSUM);
-                self.max_payload = packet.arg1.clamp(4096, MAX_PAYLOAD);
-                self.with_checksum
-                    .store(self.version < VERSION_SKIP_CHECKSUM, Ordering::SeqCst);
-                // A second CNXN resets the connection: forget every stream.
-                lock_table(&self.streams).clear();
-                tasks.abort_all();
-                let banner = self.device.banner();
-                self.send(Packet::new(
-                    A_CNXN,
-                    self.version,
-                    self.max_payload,
-                    banner.into_bytes(),
-                ))
-                .await
-            }
-            _ if self.version == 0 => {
-                debug!("ignoring packet before CNXN");
-                Ok(())
-            }
-            A_OPEN => self.open(packet, tasks).await,
-            A_OKAY => {
-                // OKAY(remote_id, local_id): the host consumed our WRTE on stream local_id.
-                if let Some(tx) = lock_table(&self.streams).get(&packet.arg1) {
-                    let _ = tx.send(StreamEvent::Okay);
-                }
-                Ok(())
-            }
-            A_WRTE => {
-                let (remote, local) = (packet.arg0, packet.arg1);
-                let tx = lock_table(&self.streams).get(&local).cloned();
-                match tx {
-                    Some(tx) => {
-                        let _ = tx.send(StreamEvent::Data(packet.data));
-                        self.send(Packet::new(A_OKAY, local, remote, Vec::new()))
-                            .await
-                    }
-                    None => self.send(Packet::new(A_CLSE, 0, remote, Vec::new())).await,
-                }
-            }
-            A_CLSE => {
-                // Dropping the sender ends the stream task's wait.
-                lock_table(&self.streams).remove(&packet.arg1);
-                Ok(())
-            }
-            A_AUTH => Err(ConnectionError::Unsupported(
-                "AUTH (this phone never asks for it)",
-            )),
-            A_STLS => Err(ConnectionError::Unsupported("STLS")),
-            _ => Ok(()),
-        }
-    }
-
-    async fn open(
-        &mut self,
-        packet: Packet,
-        tasks: &mut JoinSet<()>,
-    ) -> Result<(), ConnectionError> {
-        let remote_id = packet.arg0;
-        if remote_id == 0 {
-            return Err(ConnectionError::Unsupported("OPEN with remote id 0"));
-        }
-        let Some(service) = service::parse(&packet.data) else {
-            debug!(service = %String::from_utf8_lossy(&packet.data), "refusing unknown service");
-            return self
-                .send(Packet::new(A_CLSE, 0, remote_id, Vec::new()))
-                .await;
-        };
-        let local_id = self.next_local_id;
-        self.next_local_id = self.next_local_id.checked_add(1).unwrap_or(1);
-        let (tx, rx) = mpsc::unbounded_channel();
-        lock_table(&self.streams).insert(local_id, tx);
-        self.send(Packet::new(A_OKAY, local_id, remote_id, Vec::new()))
-            .await?;
-        let stream = Stream {
-            local_id,
-            remote_id,
-            out: self.out.clone(),
-            events: rx,
-            pending: Vec::new(),
-            max_payload: self.max_payload as usize,
-            streams: Arc::clone(&self.streams),
-        };
-        let device = Arc::clone(&self.device);
-        let faults = Arc::clone(&self.faults);
-        let drop_now = Arc::clone(&self.drop_now);
-        tasks.spawn(async move {
-            let _ = run_service(service, stream, device, faults, drop_now).await;
-        });
-        Ok(())
-    }
-}
-
-/// The host closed the stream (or the connection went away).
-#[derive(Debug)]
-struct StreamClosed;
-
-/// One open stream, owned by its task.
-struct Stream {
-    local_id: u32,
-    remote_id: u32,
-    out: mpsc::Sender<Packet>,
-    events: mpsc::UnboundedReceiver<StreamEvent>,
-    /// Host bytes that arrived while we waited for an OKAY.
-    pending: Vec<Vec<u8>>,
-    max_payload: usize,
-    streams: StreamTable,
-}
-
-impl Stream {
-    /// Sends `bytes` as WRTEs, waiting for the host's OKAY after each one.
-    async fn write(&mut self, bytes: &[u8]) -> Result<(), StreamClosed> {
-        for chunk in bytes.chunks(self.max_payload) {
-            self.out
-                .send(Packet::new(
-                    A_WRTE,
-                    self.local_id,
-                    self.remote_id,
-                    chunk.to_vec(),
-                ))
-                .await
-                .map_err(|_| StreamClosed)?;
-            loop {
-                match self.events.recv().await {
-                    Some(StreamEvent::Okay) => break,
-                    Some(StreamEvent::Data(d)) => self.pending.push(d),
-                    None => return Err(StreamClosed),
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Next bytes from the host.
-    async fn read(&mut self) -> Result<Vec<u8>, StreamClosed> {
-        if !self.pending.is_empty() {
-            return Ok(self.pending.remove(0));
-        }
-        loop {
-            match self.events.recv().await {
-                Some(StreamEvent::Data(d)) => return Ok(d),
-                Some(StreamEvent::Okay) => {}
-                None => return Err(StreamClosed),
-            }
-        }
-    }
-
-    /// Closes from our side.
-    async fn close(self) {
-        let open = lock_table(&self.streams).remove(&self.local_id).is_some();
-        if open {
-            let _ = self
-                .out
-                .send(Packet::new(
-                    A_CLSE,
-                    self.local_id,
-                    self.remote_id,
-                    Vec::new(),
-                ))
-                .await;
-        }
-    }
-}
-
-async fn run_service(
-    service: Service,
-    mut stream: Stream,
-    device: Arc<dyn Device>,
-    faults: Arc<Faults>,
-    drop_now: Arc<Notify>,
-) -> Result<(), StreamClosed> {
-    match service {
-        Service::Command {
-            command_line,
-            framing,
-        } => {
-            let Some(output) = run_one(&device, &faults, &drop_now, command_line).await else {
-                return Ok(());
-            };
-            write_output(&mut stream, framing, &output).await?;
-            if framing == ShellFraming::V2 {
-                stream
-                    .write(&shell_v2::encode(shell_v2::ID_EXIT, &[output.exit_code]))
-                    .await?;
-            }
-            stream.close().await;
-            Ok(())
-        }
-        Service::Interactive { framing, pty } => {
-            let result = interactive(&mut stream, framing, pty, &device, &faults, &drop_now).await;
-            stream.close().await;
-            result
-        }
-    }
-}
-
-/// Applies the faults, then runs the command. `None` means the connection is being dropped.
-async fn run_one(
-    device: &Arc<dyn Device>,
-    faults: &Faults,
-    drop_now: &Notify,
-    command_line: String,
-) -> Option<CommandOutput> {
-    if faults.on_command() == CommandFate::DropConnection {
-        drop_now.notify_one();
-        return None;
-    }
-    let delay_ms = faults.delay_ms();
-    if delay_ms > 0 {
-        tokio::time::sleep(Duration::from_millis(delay_ms)).await;
-    }
-    Some(device.run_command(command_line).await)
-}
-
-async fn write_output(
-    stream: &mut Stream,
-    framing: ShellFraming,
-    output: &CommandOutput,
-) -> Result<(), StreamClosed> {
-    match framing {
-        ShellFraming::Raw => {
-            stream.write(&output.stdout).await?;
-            stream.write(&output.stderr).await
-        }
-        ShellFraming::V2 => {
-            for (id, bytes) in [
-                (shell_v2::ID_STDOUT, &output.stdout),
-                (shell_v2::ID_STDERR, &output.stderr),
-            ] {
-                for chunk in bytes.chunks(SHELL_V2_CHUNK) {
-                    stream.write(&shell_v2::encode(id, chunk)).await?;
-                }
-            }
-            Ok(())
-        }
-    }
-}
-
-/// A minimal line-at-a-time interactive shell (no job control, no line editing). With a
-/// terminal (`pty`) it prompts and echoes like `sh -i`; over a pipe it just runs each line,
-/// and under shell v2 reports the last status when the host closes stdin.
-async fn interactive(
-    stream: &mut Stream,
-    framing: ShellFraming,
-    pty: bool,
-    device: &Arc<dyn Device>,
-    faults: &Faults,
-    drop_now: &Notify,
-) -> Result<(), StreamClosed> {
-    let prompt = if pty { device.prompt() } else { String::new() };
-    let newline: &[u8] = if pty { b"\r\n" } else { b"" };
-    let emit = |bytes: &[u8]| match framing {
-        ShellFraming::Raw => bytes.to_vec(),
-        ShellFraming::V2 => shell_v2::encode(shell_v2::ID_STDOUT, bytes),
-    };
-    if !prompt.is_empty() {
-        stream.write(&emit(prompt.as_bytes())).await?;
-    }
-    let mut decoder = shell_v2::Decoder::default();
-    let mut line = Vec::new();
-    let mut status = 0u8;
-    loop {
-        let bytes = stream.read().await?;
-        let mut closing = false;
-        let input = match framing {
-            ShellFraming::Raw => bytes,
-            ShellFraming::V2 => {
-                let mut input = Vec::new();
-                for (id, data) in decoder.feed(&bytes) {
-                    match id {
-                        shell_v2::ID_STDIN => input.extend(data),
-                        shell_v2::ID_CLOSE_STDIN => closing = true,
-                        _ => {}
-                    }
-                }
-                input
-            }
-        };
-        for byte in input {
-            match byte {
-                b'\r' | b'\n' => {
-                    if !newline.is_empty() {
-                        stream.write(&emit(newline)).await?;
-                    }
-                    let text = String::from_utf8_lossy(&line).trim().to_owned();
-                    line.clear();
-                    if text == "exit" {
-                        return finish(stream, framing, status).await;
-                    }
-                    if !text.is_empty() {
-                        let Some(output) = run_one(device, faults, drop_now, text).await else {
-                            return Ok(());
-                        };
-                        status = output.exit_code;
-                        let mut merged = output.stdout;
-                        merged.extend(output.stderr);
-                        if pty {
-                            merged = String::from_utf8_lossy(&merged)
-                                .replace('\n', "\r\n")
-                                .into_bytes();
-                        }
-                        stream.write(&emit(&merged)).await?;
-                    }
-                    if !prompt.is_empty() {
-                        stream.write(&emit(prompt.as_bytes())).await?;
-                    }
-                }
-                0x04 if pty => return finish(stream, framing, status).await,
-                0x7f | 0x08 if pty => {
-                    line.pop();
-                }
-                other => {
-                    line.push(other);
-                    if pty {
-                        stream.write(&emit(&[other])).await?;
-                    }
-                }
-            }
-        }
-        if closing {
-            let text = String::from_utf8_lossy(&line).trim().to_owned();
-            if !text.is_empty() && text != "exit" {
-                if let Some(output) = run_one(device, faults, drop_now, text).await {
-                    status = output.exit_code;
-                    let mut merged = output.stdout;
-                    merged.extend(output.stderr);
-                    stream.write(&emit(&merged)).await?;
-                }
-            }
-            return finish(stream, framing, status).await;
-        }
-    }
-}
-
-/// Ends an interactive session: the exit status under shell v2, nothing otherwise.
-async fn finish(
-    stream: &mut Stream,
-    framing: ShellFraming,
-    status: u8,
-) -> Result<(), StreamClosed> {
-    if framing == ShellFraming::V2 {
-        stream
-            .write(&shell_v2::encode(shell_v2::ID_EXIT, &[status]))
-            .await?;
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::adb::packet::VERSION_SKIP_CHECKSUM;
+    use crate::adb::packet::{
+        A_CLSE, A_CNXN, A_OKAY, A_OPEN, A_WRTE, VERSION_MIN, VERSION_SKIP_CHECKSUM,
+    };
+    use crate::adb::{shell_v2, CommandOutput};
     use tokio::time::timeout;
 
     struct Echo;
@@ -658,7 +240,8 @@ mod tests {
             .unwrap();
     }
 
-    async fn recv(sock: &mut TcpStream) -> Packet {
+    /// The next frame from the phone, unchecked.
+    async fn recv_frame(sock: &mut TcpStream) -> (Header, Vec<u8>) {
         let mut head = [0u8; HEADER_LEN];
         timeout(T, sock.read_exact(&mut head))
             .await
@@ -670,6 +253,11 @@ mod tests {
             .await
             .unwrap()
             .unwrap();
+        (h, data)
+    }
+
+    async fn recv(sock: &mut TcpStream) -> Packet {
+        let (h, data) = recv_frame(sock).await;
         Packet::from_parts(h, data, false).unwrap()
     }
 
@@ -780,17 +368,7 @@ mod tests {
         let (mut sock, _stop, _) = start().await;
         let hello = b"host::\0".to_vec();
         send(&mut sock, Packet::new(A_CNXN, VERSION_MIN, 4096, hello)).await;
-        let mut head = [0u8; HEADER_LEN];
-        timeout(T, sock.read_exact(&mut head))
-            .await
-            .unwrap()
-            .unwrap();
-        let h = Header::parse(&head, MAX_PAYLOAD).unwrap();
-        let mut data = vec![0; h.data_length as usize];
-        timeout(T, sock.read_exact(&mut data))
-            .await
-            .unwrap()
-            .unwrap();
+        let (h, data) = recv_frame(&mut sock).await;
         assert_eq!(h.arg0, VERSION_MIN);
         assert!(Packet::from_parts(h, data, true).is_ok());
     }
