@@ -83,143 +83,165 @@ enum Token {
 }
 
 fn tokenize(line: &str) -> Result<Vec<Token>, ParseError> {
-    let mut tokens = Vec::new();
-    let mut chars = line.chars().peekable();
-    let mut word = String::new();
-    // A word exists (possibly empty, as in '') once any part of it was read.
-    let mut in_word = false;
-    let mut quoted = false;
-    macro_rules! flush {
-        () => {
-            if in_word {
-                tokens.push(Token::Word(std::mem::take(&mut word)));
-                in_word = false;
-                quoted = false;
-            }
-        };
-    }
-    while let Some(c) = chars.next() {
+    let mut lexer = Lexer {
+        chars: line.chars().peekable(),
+        tokens: Vec::new(),
+        word: String::new(),
+        in_word: false,
+        quoted: false,
+    };
+    while let Some(c) = lexer.chars.next() {
         match c {
-            '\'' => {
-                in_word = true;
-                quoted = true;
-                loop {
-                    match chars.next() {
-                        Some('\'') => break,
-                        Some(ch) => word.push(ch),
-                        None => return Err(ParseError::UnclosedQuote),
-                    }
-                }
-            }
-            '"' => {
-                in_word = true;
-                quoted = true;
-                loop {
-                    match chars.next() {
-                        Some('"') => break,
-                        Some('\\') => match chars.next() {
-                            Some(ch @ ('"' | '\\' | '$' | '`')) => word.push(ch),
-                            Some('\n') => {}
-                            Some(ch) => {
-                                word.push('\\');
-                                word.push(ch);
-                            }
-                            None => return Err(ParseError::UnclosedQuote),
-                        },
-                        Some(ch) => word.push(ch),
-                        None => return Err(ParseError::UnclosedQuote),
-                    }
-                }
-            }
-            '\\' => match chars.next() {
-                Some('\n') => {}
-                Some(ch) => {
-                    in_word = true;
-                    quoted = true;
-                    word.push(ch);
-                }
-                None => {
-                    in_word = true;
-                    word.push('\\');
-                }
-            },
-            ' ' | '\t' => flush!(),
-            '\n' | ';' => {
-                flush!();
-                tokens.push(Token::Semi);
-            }
-            '&' => {
-                flush!();
-                if chars.peek() == Some(&'&') {
-                    chars.next();
-                    tokens.push(Token::And);
-                } else {
-                    tokens.push(Token::Semi);
-                }
-            }
-            '|' => {
-                flush!();
-                if chars.peek() == Some(&'|') {
-                    chars.next();
-                    tokens.push(Token::Or);
-                } else {
-                    tokens.push(Token::Pipe);
-                }
-            }
-            '>' => {
-                // `2>` : the digits just read are the descriptor, if unquoted and alone.
-                let fd = if in_word
-                    && !quoted
-                    && word.len() == 1
-                    && word.chars().all(|d| d.is_ascii_digit())
-                {
-                    let fd = word.as_bytes()[0] - b'0';
-                    word.clear();
-                    in_word = false;
-                    fd
-                } else {
-                    flush!();
-                    1
-                };
-                let append = chars.peek() == Some(&'>');
-                if append {
-                    chars.next();
-                }
-                let mut dup = None;
-                if chars.peek() == Some(&'&') {
-                    chars.next();
-                    match chars.peek().and_then(|d| d.to_digit(10)) {
-                        Some(d) => {
-                            chars.next();
-                            dup = Some(d as u8);
-                        }
-                        None => return Err(ParseError::MissingTarget),
-                    }
-                }
-                tokens.push(Token::Redir { fd, append, dup });
-            }
-            '<' => {
-                flush!();
-                tokens.push(Token::RedirIn);
-            }
-            '#' if !in_word => {
-                for rest in chars.by_ref() {
-                    if rest == '\n' {
-                        tokens.push(Token::Semi);
-                        break;
-                    }
-                }
-            }
+            '\'' => lexer.single_quoted()?,
+            '"' => lexer.double_quoted()?,
+            '\\' => lexer.escaped(),
+            ' ' | '\t' => lexer.flush(),
+            '\n' | ';' => lexer.operator(Token::Semi),
+            '&' => lexer.operator_or_doubled('&', Token::Semi, Token::And),
+            '|' => lexer.operator_or_doubled('|', Token::Pipe, Token::Or),
+            '>' => lexer.redirect_out()?,
+            '<' => lexer.operator(Token::RedirIn),
+            '#' if !lexer.in_word => lexer.comment(),
             ch => {
-                in_word = true;
-                word.push(ch);
+                lexer.in_word = true;
+                lexer.word.push(ch);
             }
         }
     }
-    if in_word {
-        tokens.push(Token::Word(word));
+    lexer.flush();
+    Ok(lexer.tokens)
+}
+
+/// The state of [`tokenize`]: the tokens so far and the word being read.
+struct Lexer<'a> {
+    chars: std::iter::Peekable<std::str::Chars<'a>>,
+    tokens: Vec<Token>,
+    word: String,
+    /// A word exists (possibly empty, as in '') once any part of it was read.
+    in_word: bool,
+    /// Some part of the word was quoted or escaped (so `2` in `'2'>` is no descriptor).
+    quoted: bool,
+}
+
+impl Lexer<'_> {
+    /// Ends the word being read, if any.
+    fn flush(&mut self) {
+        if self.in_word {
+            self.tokens
+                .push(Token::Word(std::mem::take(&mut self.word)));
+            self.in_word = false;
+            self.quoted = false;
+        }
     }
-    Ok(tokens)
+
+    /// An operator: ends the word before it.
+    fn operator(&mut self, token: Token) {
+        self.flush();
+        self.tokens.push(token);
+    }
+
+    /// After `c`: `single` alone, or `doubled` when `c` follows at once (`&&`, `||`).
+    fn operator_or_doubled(&mut self, c: char, single: Token, doubled: Token) {
+        let token = if self.chars.next_if_eq(&c).is_some() {
+            doubled
+        } else {
+            single
+        };
+        self.operator(token);
+    }
+
+    /// After `'`: everything up to the next `'` is literal.
+    fn single_quoted(&mut self) -> Result<(), ParseError> {
+        self.in_word = true;
+        self.quoted = true;
+        loop {
+            match self.chars.next() {
+                Some('\'') => return Ok(()),
+                Some(ch) => self.word.push(ch),
+                None => return Err(ParseError::UnclosedQuote),
+            }
+        }
+    }
+
+    /// After `"`: up to the next `"`, where `\` escapes `"`, `\`, `$`, `` ` `` and newline.
+    fn double_quoted(&mut self) -> Result<(), ParseError> {
+        self.in_word = true;
+        self.quoted = true;
+        loop {
+            match self.chars.next() {
+                Some('"') => return Ok(()),
+                Some('\\') => match self.chars.next() {
+                    Some(ch @ ('"' | '\\' | '$' | '`')) => self.word.push(ch),
+                    Some('\n') => {}
+                    Some(ch) => {
+                        self.word.push('\\');
+                        self.word.push(ch);
+                    }
+                    None => return Err(ParseError::UnclosedQuote),
+                },
+                Some(ch) => self.word.push(ch),
+                None => return Err(ParseError::UnclosedQuote),
+            }
+        }
+    }
+
+    /// After an unquoted `\`: the next character is literal; a newline joins lines; at the
+    /// end of the line the backslash itself stays.
+    fn escaped(&mut self) {
+        match self.chars.next() {
+            Some('\n') => {}
+            Some(ch) => {
+                self.in_word = true;
+                self.quoted = true;
+                self.word.push(ch);
+            }
+            None => {
+                self.in_word = true;
+                self.word.push('\\');
+            }
+        }
+    }
+
+    /// After `>`: `>>` appends, `>&N` duplicates, and a lone unquoted digit just before it
+    /// (`2>`) names the descriptor.
+    fn redirect_out(&mut self) -> Result<(), ParseError> {
+        let fd = if self.in_word
+            && !self.quoted
+            && self.word.len() == 1
+            && self.word.chars().all(|d| d.is_ascii_digit())
+        {
+            let fd = self.word.as_bytes()[0] - b'0';
+            self.word.clear();
+            self.in_word = false;
+            fd
+        } else {
+            self.flush();
+            1
+        };
+        let append = self.chars.next_if_eq(&'>').is_some();
+        let mut dup = None;
+        if self.chars.next_if_eq(&'&').is_some() {
+            match self.chars.peek().and_then(|d| d.to_digit(10)) {
+                Some(d) => {
+                    self.chars.next();
+                    dup = Some(d as u8);
+                }
+                None => return Err(ParseError::MissingTarget),
+            }
+        }
+        self.tokens.push(Token::Redir { fd, append, dup });
+        Ok(())
+    }
+
+    /// After an unquoted `#` at the start of a word: skips to the end of the line.
+    fn comment(&mut self) {
+        for rest in self.chars.by_ref() {
+            if rest == '\n' {
+                self.tokens.push(Token::Semi);
+                break;
+            }
+        }
+    }
 }
 
 /// Parses a command line into pipelines with their connectors.
@@ -300,18 +322,6 @@ pub fn split(line: &str) -> Result<Vec<String>, ParseError> {
             _ => None,
         })
         .collect())
-}
-
-/// Quotes a word so that [`parse`] (and a real `sh`) reads it back unchanged.
-pub fn quote(word: &str) -> String {
-    if !word.is_empty()
-        && word
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./:=,%+@".contains(c))
-    {
-        return word.to_owned();
-    }
-    format!("'{}'", word.replace('\'', r"'\''"))
 }
 
 #[cfg(test)]
@@ -404,9 +414,15 @@ mod tests {
             let _ = parse(&line);
         }
 
+        /// Words quoted by `shlex` (a POSIX quoter, as a host would quote them) read back
+        /// unchanged.
         #[test]
         fn quote_roundtrips(ws in proptest::collection::vec(".{0,12}", 1..5)) {
-            let line: Vec<String> = ws.iter().map(|w| quote(w)).collect();
+            let quoter = shlex::Quoter::new().allow_nul(true);
+            let line: Vec<String> = ws
+                .iter()
+                .map(|w| quoter.quote(w).expect("quotes").into_owned())
+                .collect();
             prop_assert_eq!(split(&line.join(" ")).expect("parses"), ws);
         }
     }
