@@ -48,7 +48,7 @@
 //!
 //! ## Determinism
 //!
-//! The clock is fixed (09:30 on Mon 2 Jun 2025) until `simctl clock HH:MM`; nothing else
+//! The clock is fixed (09:30 on Mon 2 Jun 2025) until `simctl clock [YYYY-MM-DD] HH:MM`; nothing else
 //! depends on time, so the same commands give byte-identical frames.
 
 pub mod adb;

@@ -200,6 +200,17 @@ impl Phone {
         self.state.clock = format!("{:02}:{:02}", hour.min(23), minute.min(59));
     }
 
+    /// Sets the calendar day.
+    pub fn set_date(&mut self, date: time::Date) {
+        self.invalidate();
+        self.state.date = format!(
+            "{:04}-{:02}-{:02}",
+            date.year(),
+            u8::from(date.month()),
+            date.day()
+        );
+    }
+
     fn invalidate(&mut self) {
         self.cache = None;
     }

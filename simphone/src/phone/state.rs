@@ -26,6 +26,8 @@ pub struct PhoneState {
     pub keyboard_visible: bool,
     /// Status-bar clock, `HH:MM`, fixed until set.
     pub clock: String,
+    /// The calendar day, `YYYY-MM-DD`, fixed until set (`simctl clock DATE HH:MM`).
+    pub date: String,
     /// Settings toggles and slider.
     pub settings: Settings,
     /// Contacts, in insertion order.
@@ -77,6 +79,9 @@ pub struct Note {
     /// Body.
     pub body: String,
 }
+
+/// The day the phone thinks it is until told otherwise (a Monday).
+pub const DEFAULT_DATE: &str = "2025-06-02";
 
 /// One alarm.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -409,6 +414,7 @@ impl Default for PhoneState {
             activity: String::new(),
             keyboard_visible: false,
             clock: "09:30".to_owned(),
+            date: DEFAULT_DATE.to_owned(),
             settings: Settings::default(),
             contacts,
             notes,

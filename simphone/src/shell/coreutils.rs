@@ -62,28 +62,58 @@ pub fn rm(phone: &mut Phone, args: &[&str]) -> CommandOutput {
     result
 }
 
-/// `date [+FORMAT]` on the fixed calendar day, at the status-bar clock.
+/// `date [+FORMAT]`: the phone's calendar day at the status-bar clock, in UTC (the
+/// simulated phone has no time zone). FORMAT takes the strftime fields tools ask for:
+/// `%Y %m %d %H %M %S %s %z %a %A %b %B %j %%`.
 pub fn date(phone: &Phone, args: &[&str]) -> CommandOutput {
-    let clock = &phone.state().clock;
-    let (h, m) = clock.split_once(':').map_or((9, 30), |(h, m)| {
+    let st = phone.state();
+    let day = super::simctl::parse_date(&st.date)
+        .or_else(|| super::simctl::parse_date(crate::phone::state::DEFAULT_DATE));
+    let (h, m) = st.clock.split_once(':').map_or((9, 30), |(h, m)| {
         (h.parse().unwrap_or(9), m.parse().unwrap_or(30))
     });
-    let (h, m): (u64, u64) = (h, m);
-    match args.first().and_then(|a| a.strip_prefix('+')) {
-        Some(fmt) => {
-            let epoch = 1_748_822_400 + h * 3600 + m * 60;
-            let s = fmt
-                .replace("%Y", "2025")
-                .replace("%m", "06")
-                .replace("%d", "02")
-                .replace("%H", &format!("{h:02}"))
-                .replace("%M", &format!("{m:02}"))
-                .replace("%S", "00")
-                .replace("%s", &epoch.to_string());
-            CommandOutput::ok(format!("{s}\n"))
+    let Some(at) = day.and_then(|d| d.with_hms(h, m, 0).ok()) else {
+        return CommandOutput::fail(1, "date: the phone's clock is unreadable\n");
+    };
+    let fmt = args
+        .first()
+        .and_then(|a| a.strip_prefix('+'))
+        .unwrap_or("%a %b %e %H:%M:%S UTC %Y");
+    CommandOutput::ok(format!("{}\n", strftime(at, fmt)))
+}
+
+fn strftime(at: time::PrimitiveDateTime, fmt: &str) -> String {
+    let mut out = String::new();
+    let mut chars = fmt.chars();
+    while let Some(c) = chars.next() {
+        if c != '%' {
+            out.push(c);
+            continue;
         }
-        None => CommandOutput::ok(format!("Mon Jun  2 {h:02}:{m:02}:00 UTC 2025\n")),
+        let weekday = at.weekday().to_string();
+        let month = at.month().to_string();
+        let field = match chars.next() {
+            Some('Y') => at.year().to_string(),
+            Some('m') => format!("{:02}", u8::from(at.month())),
+            Some('d') => format!("{:02}", at.day()),
+            Some('e') => format!("{:2}", at.day()),
+            Some('H') => format!("{:02}", at.hour()),
+            Some('M') => format!("{:02}", at.minute()),
+            Some('S') => format!("{:02}", at.second()),
+            Some('s') => at.assume_utc().unix_timestamp().to_string(),
+            Some('z') => "+0000".to_owned(),
+            Some('a') => weekday.chars().take(3).collect(),
+            Some('A') => weekday,
+            Some('b') => month.chars().take(3).collect(),
+            Some('B') => month,
+            Some('j') => format!("{:03}", at.ordinal()),
+            Some('%') => "%".to_owned(),
+            Some(other) => format!("%{other}"),
+            None => "%".to_owned(),
+        };
+        out.push_str(&field);
     }
+    out
 }
 
 /// `echo [-n] WORDS`.

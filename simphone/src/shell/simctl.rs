@@ -35,22 +35,41 @@ pub fn run(phone: &mut Phone, faults: &Faults, args: &[&str]) -> CommandOutput {
             Ok(()) => CommandOutput::ok("loaded\n"),
             Err(e) => CommandOutput::fail(1, format!("simctl: {e}\n")),
         },
-        ["clock", hhmm, ..] => match hhmm
-            .split_once(':')
-            .map(|(h, m)| (h.parse::<u8>(), m.parse::<u8>()))
-        {
-            Some((Ok(h), Ok(m))) if h < 24 && m < 60 => {
-                phone.set_clock(h, m);
-                CommandOutput::ok(format!("clock {h:02}:{m:02}\n"))
+        ["clock", date, hhmm, ..] if date.contains('-') => match parse_date(date) {
+            Some(day) => {
+                phone.set_date(day);
+                clock(phone, hhmm)
             }
-            _ => CommandOutput::fail(1, format!("simctl: bad time {hhmm}, want HH:MM\n")),
+            None => CommandOutput::fail(1, format!("simctl: bad date {date}, want YYYY-MM-DD\n")),
         },
+        ["clock", hhmm, ..] => clock(phone, hhmm),
         ["fault", rest @ ..] => fault(faults, rest),
         _ => CommandOutput::ok(SIMCTL_HELP),
     }
 }
 
 /// `simctl fault ARGS`.
+/// `YYYY-MM-DD` as a calendar day.
+pub fn parse_date(text: &str) -> Option<time::Date> {
+    let mut parts = text.split('-');
+    let (y, m, d) = (parts.next()?, parts.next()?, parts.next()?);
+    let month = time::Month::try_from(m.parse::<u8>().ok()?).ok()?;
+    time::Date::from_calendar_date(y.parse().ok()?, month, d.parse().ok()?).ok()
+}
+
+fn clock(phone: &mut Phone, hhmm: &str) -> CommandOutput {
+    match hhmm
+        .split_once(':')
+        .map(|(h, m)| (h.parse::<u8>(), m.parse::<u8>()))
+    {
+        Some((Ok(h), Ok(m))) if h < 24 && m < 60 => {
+            phone.set_clock(h, m);
+            CommandOutput::ok(format!("clock {} {h:02}:{m:02}\n", phone.state().date))
+        }
+        _ => CommandOutput::fail(1, format!("simctl: bad time {hhmm}, want HH:MM\n")),
+    }
+}
+
 fn fault(faults: &Faults, args: &[&str]) -> CommandOutput {
     match args {
         ["drop-after", n, ..] => match n.parse() {
@@ -86,4 +105,4 @@ fn fault(faults: &Faults, args: &[&str]) -> CommandOutput {
     }
 }
 
-const SIMCTL_HELP: &str = "usage: simctl COMMAND\n  state                 print the phone state as JSON\n  reset                 back to the default state\n  load FILE             load state JSON (phone storage, else host path)\n  set JSON              load state JSON given inline\n  clock HH:MM           set the status-bar clock\n  fault                 show faults\n  fault drop-after N    drop the connection on the command after the next N\n  fault delay MS        delay every response\n  fault freeze|unfreeze freeze the screen\n  fault clear           remove all faults\n";
+const SIMCTL_HELP: &str = "usage: simctl COMMAND\n  state                 print the phone state as JSON\n  reset                 back to the default state\n  load FILE             load state JSON (phone storage, else host path)\n  set JSON              load state JSON given inline\n  clock [DATE] HH:MM    set the clock (and the day, YYYY-MM-DD)\n  fault                 show faults\n  fault drop-after N    drop the connection on the command after the next N\n  fault delay MS        delay every response\n  fault freeze|unfreeze freeze the screen\n  fault clear           remove all faults\n";

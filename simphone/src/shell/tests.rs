@@ -87,6 +87,16 @@ fn system_tools_print_like_android() {
         assert_eq!(stdout(sh, "date"), "Mon Jun  2 09:30:00 UTC 2025\n");
         stdout(sh, "simctl clock 14:05");
         assert_eq!(stdout(sh, "date +%H:%M"), "14:05\n");
+        // A day of its own, for date-relative tasks; `%s%z` is what the bridge reads.
+        assert_eq!(
+            stdout(sh, "simctl clock 2026-12-15 08:45"),
+            "clock 2026-12-15 08:45\n"
+        );
+        assert_eq!(stdout(sh, "date"), "Tue Dec 15 08:45:00 UTC 2026\n");
+        assert_eq!(stdout(sh, "date +%A,%B,%j"), "Tuesday,December,349\n");
+        assert_eq!(stdout(sh, "date +%s%z"), "1797324300+0000\n");
+        let bad = sh.run_line("simctl clock 2026-02-30 08:45");
+        assert!(String::from_utf8_lossy(&bad.stderr).contains("bad date"));
     });
 }
 
