@@ -43,7 +43,8 @@ pub struct ExplorerArgs {
     /// ~/.local/share/mobileuse/knowledge.sqlite].
     #[arg(long, env = "MOBILEUSE_KNOWLEDGE_DB")]
     pub knowledge_db: Option<PathBuf>,
-    /// Sampling temperature of the exploring agent (above 0, so runs differ) [default: 0.7].
+    /// Sampling temperature of the exploring agent (above 0, so runs differ) [default: 1, the
+    /// paper's setting].
     #[arg(long, env = "MOBILEUSE_EXPLORE_TEMPERATURE")]
     pub explore_temperature: Option<f32>,
     /// Ask the critic after every this many steps, 0 for never [default: 3].
@@ -80,7 +81,7 @@ impl ExplorerArgs {
         let temperature = self
             .explore_temperature
             .or(file.explore_temperature)
-            .unwrap_or(0.7);
+            .unwrap_or(1.0);
         if !(temperature > 0.0 && temperature <= 2.0) {
             anyhow::bail!(
                 "--explore-temperature {temperature}: exploration needs a temperature above 0 \

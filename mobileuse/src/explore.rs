@@ -16,11 +16,11 @@ pub struct ExploreArgs {
     /// The app to explore, by its label ("Clock") or package name.
     #[arg(long)]
     pub app: String,
-    /// Step budget.
-    #[arg(long, default_value_t = 20)]
+    /// Step budget (the paper explores 100 iterations per app).
+    #[arg(long, default_value_t = 100)]
     pub steps: u32,
     /// Time budget.
-    #[arg(long, default_value_t = 600)]
+    #[arg(long, default_value_t = 1800)]
     pub max_duration_s: u64,
     /// Print the report as JSON.
     #[arg(long)]

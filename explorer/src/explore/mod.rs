@@ -171,6 +171,14 @@ async fn run(
         match run.execute(step, &reply).await? {
             Executed::NotOnDevice => {}
             Executed::Failed { frame: now } => frame = now,
+            Executed::Done { line, frame: after } if unchanged(&frame, &after) => {
+                // Nothing to learn from: say so, so the next proposal tries something else.
+                run.feedback = format!(
+                    "Your last action ({line}) left the screen as it was. Try another element, \
+                     or if it was a swipe, the other direction."
+                );
+                frame = after;
+            }
             Executed::Done { line, frame: after } => {
                 run.learn(
                     step,
@@ -186,6 +194,11 @@ async fn run(
             }
         }
     }
+}
+
+/// Whether an action left the screen as it was (the bridge's content hash of both frames).
+fn unchanged(before: &FrameMeta, after: &FrameMeta) -> bool {
+    matches!((before.content_hash, after.content_hash), (Some(b), Some(a)) if a == b)
 }
 
 impl Exploration<'_> {
