@@ -6,7 +6,7 @@ use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
 
-use crate::repair::balanced_end;
+use crate::parse::near_json::balanced_end;
 
 /// One generated token with its log-probability (`choices[0].logprobs.content[]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

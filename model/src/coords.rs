@@ -83,21 +83,41 @@ pub enum ModelAction {
 }
 
 impl ModelAction {
-    /// The canonical action type (`click`, `long_press`, ...), as in [`Action::name`].
+    /// The canonical action type (`click`, `long_press`, ...): [`Action::name`] of the
+    /// same action.
     pub fn name(&self) -> &'static str {
-        match self {
-            ModelAction::Key { .. } => "key",
-            ModelAction::Click { .. } => "click",
-            ModelAction::LongPress { .. } => "long_press",
-            ModelAction::Swipe { .. } => "swipe",
-            ModelAction::Type { .. } => "type",
-            ModelAction::ClearText => "clear_text",
-            ModelAction::SystemButton { .. } => "system_button",
-            ModelAction::Open { .. } => "open",
-            ModelAction::Wait { .. } => "wait",
-            ModelAction::TakeNote { .. } => "take_note",
-            ModelAction::Answer { .. } => "answer",
-            ModelAction::Terminate { .. } => "terminate",
+        self.with_points(|_| Point { x: 0, y: 0 }).name()
+    }
+
+    /// The same action as an [`Action`], each point mapped by `to_device`.
+    fn with_points(&self, to_device: impl Fn(ModelPoint) -> Point) -> Action {
+        match self.clone() {
+            ModelAction::Key { text } => Action::Key { text },
+            ModelAction::Click { coordinate } => Action::Click {
+                coordinate: to_device(coordinate),
+            },
+            ModelAction::LongPress {
+                coordinate,
+                time_ms,
+            } => Action::LongPress {
+                coordinate: to_device(coordinate),
+                time_ms,
+            },
+            ModelAction::Swipe {
+                coordinate,
+                coordinate2,
+            } => Action::Swipe {
+                coordinate: to_device(coordinate),
+                coordinate2: to_device(coordinate2),
+            },
+            ModelAction::Type { text } => Action::Type { text },
+            ModelAction::ClearText => Action::ClearText,
+            ModelAction::SystemButton { button } => Action::SystemButton { button },
+            ModelAction::Open { text } => Action::Open { text },
+            ModelAction::Wait { time_ms } => Action::Wait { time_ms },
+            ModelAction::TakeNote { text } => Action::TakeNote { text },
+            ModelAction::Answer { text } => Action::Answer { text },
+            ModelAction::Terminate { status } => Action::Terminate { status },
         }
     }
 }
@@ -267,34 +287,7 @@ impl CoordinateContract {
 
     /// The action in device pixels.
     pub fn to_device_action(&self, action: &ModelAction) -> Action {
-        match action.clone() {
-            ModelAction::Key { text } => Action::Key { text },
-            ModelAction::Click { coordinate } => Action::Click {
-                coordinate: self.to_device(coordinate),
-            },
-            ModelAction::LongPress {
-                coordinate,
-                time_ms,
-            } => Action::LongPress {
-                coordinate: self.to_device(coordinate),
-                time_ms,
-            },
-            ModelAction::Swipe {
-                coordinate,
-                coordinate2,
-            } => Action::Swipe {
-                coordinate: self.to_device(coordinate),
-                coordinate2: self.to_device(coordinate2),
-            },
-            ModelAction::Type { text } => Action::Type { text },
-            ModelAction::ClearText => Action::ClearText,
-            ModelAction::SystemButton { button } => Action::SystemButton { button },
-            ModelAction::Open { text } => Action::Open { text },
-            ModelAction::Wait { time_ms } => Action::Wait { time_ms },
-            ModelAction::TakeNote { text } => Action::TakeNote { text },
-            ModelAction::Answer { text } => Action::Answer { text },
-            ModelAction::Terminate { status } => Action::Terminate { status },
-        }
+        action.with_points(|p| self.to_device(p))
     }
 
     /// A device action in the model's coordinates (for showing history to the model).

@@ -9,7 +9,9 @@
 //! - [`confidence`]: the mean log-probability of the action type's tokens.
 //! - [`coords`]: [`smart_resize`](coords::smart_resize) and [`CoordinateContract`], model
 //!   space <-> device pixels.
-//! - [`parse`]: the reply parser, `Thought / Action / <tool_call>` into a [`ParsedAction`].
+//! - [`parse`]: the reply parser: one module per model family's syntax (today `qwen`:
+//!   `Thought / Action / <tool_call>`) and the shared repairs and action schema, into a
+//!   [`ParsedAction`].
 //! - [`prompts`]: one prompt file per role (`model/prompts/*.md`) and the template filler.
 //! - [`args`]: [`ModelArgs`], the model flags every model-calling role shares.
 //! - [`ask`]: the operator's call ([`ask_action`]: call, parse, re-ask on failure, map),
@@ -28,7 +30,6 @@ pub mod coords;
 pub mod error;
 pub mod parse;
 pub mod prompts;
-mod repair;
 
 pub use args::{ModelArgs, HOW_TO_CONFIGURE};
 pub use ask::{

@@ -1,32 +1,8 @@
-//! Finding the tool call in a reply and repairing the near-JSON models write (single quotes,
-//! trailing commas, bare words, Python literals, raw newlines in strings, missing closers).
-
-use std::ops::Range;
+//! Near-JSON, shared by every parser: where an object ends (strings in either quote style
+//! respected) and the repairs models need (single quotes, trailing commas, bare words, Python
+//! literals, raw newlines in strings, missing closers).
 
 use crate::error::ParseError;
-
-const OPEN_TAG: &str = "<tool_call>";
-const CLOSE_TAG: &str = "</tool_call>";
-
-/// Where the tool call's JSON object sits in the reply, and what had to be assumed to find it.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Located {
-    /// Byte range of the JSON object (possibly running to the end when unclosed).
-    pub object: Range<usize>,
-    /// Byte offset where the tool call starts (its tag, or the object): the thought and
-    /// description are read from the text before it.
-    pub call_start: usize,
-    pub notes: Vec<String>,
-}
-
-fn find_ci(haystack: &str, needle: &str, from: usize) -> Option<usize> {
-    let hay = haystack.as_bytes();
-    let nee = needle.as_bytes();
-    if nee.is_empty() || from > hay.len() || hay.len() - from < nee.len() {
-        return None;
-    }
-    (from..=hay.len() - nee.len()).find(|&i| hay[i..i + nee.len()].eq_ignore_ascii_case(nee))
-}
 
 /// The end of the object starting at `start` (a `{`), respecting strings in either quote
 /// style. `None` when the text ends first.
@@ -73,107 +49,6 @@ fn closes_single_quote(bytes: &[u8], i: usize) -> bool {
         None => true,
         Some(c) => matches!(c, b',' | b'}' | b']' | b':'),
     }
-}
-
-/// Finds the tool call's JSON object in a reply.
-pub(crate) fn locate_tool_call(text: &str) -> Result<Located, ParseError> {
-    let mut notes = Vec::new();
-    if let Some(tag) = find_ci(text, OPEN_TAG, 0) {
-        let body_start = tag + OPEN_TAG.len();
-        let next_open = find_ci(text, OPEN_TAG, body_start);
-        let close = find_ci(text, CLOSE_TAG, body_start);
-        if next_open.is_some() {
-            notes.push("several tool calls; took the first".to_string());
-        }
-        let body_end = match (close, next_open) {
-            (Some(c), Some(n)) => c.min(n),
-            (Some(c), None) => c,
-            (None, Some(n)) => n,
-            (None, None) => {
-                notes.push("missing </tool_call>".to_string());
-                text.len()
-            }
-        };
-        if close.is_none() && next_open.is_some() {
-            notes.push("missing </tool_call>".to_string());
-        }
-        let body = &text[body_start..body_end];
-        let Some(rel) = body.find('{') else {
-            return Err(ParseError::InvalidJson {
-                detail: "no JSON object inside <tool_call>".to_string(),
-            });
-        };
-        let start = body_start + rel;
-        let end = match balanced_end(text, start) {
-            Some(end) if end <= body_end => end,
-            _ => {
-                notes.push("unclosed JSON object".to_string());
-                trim_end_fence(text, start, body_end)
-            }
-        };
-        return Ok(Located {
-            object: start..end,
-            call_start: tag,
-            notes,
-        });
-    }
-    // No tag: accept a bare (or fenced) object that looks like an action.
-    let mut from = 0;
-    while let Some(rel) = text[from..].find('{') {
-        let start = from + rel;
-        let end = balanced_end(text, start).unwrap_or(text.len());
-        let candidate = &text[start..end];
-        if looks_like_action(candidate) {
-            notes.push("no <tool_call> tag; used the bare JSON object".to_string());
-            if end == text.len() && balanced_end(text, start).is_none() {
-                notes.push("unclosed JSON object".to_string());
-            }
-            let call_start = fence_start(text, start).unwrap_or(start);
-            let end = if balanced_end(text, start).is_none() {
-                trim_end_fence(text, start, end)
-            } else {
-                end
-            };
-            return Ok(Located {
-                object: start..end,
-                call_start,
-                notes,
-            });
-        }
-        from = start + 1;
-    }
-    Err(ParseError::NoToolCall)
-}
-
-fn looks_like_action(candidate: &str) -> bool {
-    let lower = candidate.to_ascii_lowercase();
-    [
-        "\"action",
-        "'action",
-        "action:",
-        "\"arguments",
-        "'arguments",
-        "mobile_use",
-    ]
-    .iter()
-    .any(|k| lower.contains(k))
-}
-
-/// Where a Markdown fence opening right before `start` begins.
-fn fence_start(text: &str, start: usize) -> Option<usize> {
-    let before = text[..start].trim_end();
-    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
-    let line = before[line_start..].trim();
-    line.starts_with("```").then_some(line_start)
-}
-
-/// An unclosed object ends where the text does, less a trailing code fence and whitespace.
-fn trim_end_fence(text: &str, start: usize, end: usize) -> usize {
-    let mut slice = text[start..end].trim_end();
-    if let Some(stripped) = slice.strip_suffix("```") {
-        slice = stripped.trim_end();
-    }
-    start + slice.len()
 }
 
 /// Rewrites near-JSON into JSON. Returns the text and whether anything changed.
@@ -318,13 +193,5 @@ mod tests {
         let (fixed, _) = repair_json("{\"a\": [1, 2,], \"b\": {\"c\": 1");
         let v: serde_json::Value = serde_json::from_str(&fixed).unwrap();
         assert_eq!(v["b"]["c"], 1);
-    }
-
-    #[test]
-    fn locates_the_first_of_several_calls() {
-        let text = "x <tool_call>{\"a\":1}</tool_call> <tool_call>{\"b\":2}</tool_call>";
-        let found = locate_tool_call(text).unwrap();
-        assert_eq!(&text[found.object.clone()], "{\"a\":1}");
-        assert!(found.notes.iter().any(|n| n.contains("several")));
     }
 }

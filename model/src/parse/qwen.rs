@@ -1,0 +1,249 @@
+//! The Qwen family's parser: `Thought: ...`, `Action: <one line>`, then
+//! `<tool_call>{"name": "mobile_use", "arguments": {"action": ..., ...}}</tool_call>`, as
+//! Qwen2.5-VL and Qwen3-VL write their `mobile_use` tool. Finds the tool call (tagged, or a
+//! bare or fenced object that looks like one), unwraps `arguments` and reads the action type;
+//! the shared pieces do the rest.
+
+use std::ops::Range;
+
+use serde_json::{Map, Value};
+
+use super::action::build_action;
+use super::args::first;
+use super::near_json::{balanced_end, parse_object};
+use super::thought::thought_and_description;
+use super::ParsedAction;
+use crate::coords::CoordinateContract;
+use crate::error::ParseError;
+
+const OPEN_TAG: &str = "<tool_call>";
+const CLOSE_TAG: &str = "</tool_call>";
+
+/// The keys the action type may sit under in the arguments.
+const ACTION_KEYS: &[&str] = &["action", "action_type", "actiontype"];
+
+/// Parses a non-empty reply that carries a `mobile_use` tool call.
+pub(super) fn parse(text: &str, contract: &CoordinateContract) -> Result<ParsedAction, ParseError> {
+    let located = locate_tool_call(text)?;
+    let mut repairs = located.notes.clone();
+    let value = parse_object(&text[located.object.clone()], &mut repairs)?;
+    let (thought, description) = thought_and_description(&text[..located.call_start]);
+    let Value::Object(outer) = value else {
+        return Err(ParseError::InvalidJson {
+            detail: "the tool call is not a JSON object".to_string(),
+        });
+    };
+    let (args, tool_name) = arguments(outer, &mut repairs)?;
+    let raw_action_type = action_type(&args, tool_name, &mut repairs)?;
+    let action = build_action(&raw_action_type, &args, contract, &mut repairs)?;
+    Ok(ParsedAction {
+        thought,
+        description,
+        action_in_model_space: action,
+        raw_action_type,
+        repairs,
+    })
+}
+
+/// The action type as written: the `action` argument, or else a tool named after the action
+/// (`{"name": "click", ...}`).
+fn action_type(
+    args: &Map<String, Value>,
+    tool_name: Option<String>,
+    repairs: &mut Vec<String>,
+) -> Result<String, ParseError> {
+    match first(args, ACTION_KEYS) {
+        Some(Value::String(s)) => Ok(s.clone()),
+        Some(other) => Ok(other.to_string()),
+        None => match tool_name {
+            Some(name) if !name.eq_ignore_ascii_case("mobile_use") => {
+                repairs.push("action taken from the tool name".to_string());
+                Ok(name)
+            }
+            _ => Err(ParseError::MissingAction),
+        },
+    }
+}
+
+/// The arguments object (`arguments` may itself be a JSON string, as in OpenAI tool calls)
+/// and the tool's name.
+fn arguments(
+    mut outer: Map<String, Value>,
+    repairs: &mut Vec<String>,
+) -> Result<(Map<String, Value>, Option<String>), ParseError> {
+    let name = outer
+        .get("name")
+        .and_then(Value::as_str)
+        .map(str::to_string);
+    let args = outer
+        .remove("arguments")
+        .or_else(|| outer.remove("args"))
+        .or_else(|| outer.remove("parameters"));
+    let not_an_object = || ParseError::InvalidJson {
+        detail: "`arguments` is not an object".to_string(),
+    };
+    match args {
+        Some(Value::Object(map)) => Ok((map, name)),
+        Some(Value::String(s)) => match parse_object(&s, repairs)? {
+            Value::Object(map) => Ok((map, name)),
+            _ => Err(not_an_object()),
+        },
+        Some(_) => Err(not_an_object()),
+        None => {
+            if outer.keys().any(|k| ACTION_KEYS.contains(&k.as_str())) {
+                repairs.push("arguments given without the mobile_use wrapper".to_string());
+                Ok((outer, None))
+            } else if name.is_some() {
+                Ok((outer, name))
+            } else {
+                Err(ParseError::MissingAction)
+            }
+        }
+    }
+}
+
+/// Where the tool call's JSON object sits in the reply, and what had to be assumed to find it.
+#[derive(Debug, Clone, PartialEq)]
+struct Located {
+    /// Byte range of the JSON object (possibly running to the end when unclosed).
+    pub object: Range<usize>,
+    /// Byte offset where the tool call starts (its tag, or the object): the thought and
+    /// description are read from the text before it.
+    pub call_start: usize,
+    pub notes: Vec<String>,
+}
+
+fn find_ci(haystack: &str, needle: &str, from: usize) -> Option<usize> {
+    let hay = haystack.as_bytes();
+    let nee = needle.as_bytes();
+    if nee.is_empty() || from > hay.len() || hay.len() - from < nee.len() {
+        return None;
+    }
+    (from..=hay.len() - nee.len()).find(|&i| hay[i..i + nee.len()].eq_ignore_ascii_case(nee))
+}
+
+/// Finds the tool call's JSON object in a reply: inside the first `<tool_call>` tag, or
+/// else the first bare object that looks like an action.
+fn locate_tool_call(text: &str) -> Result<Located, ParseError> {
+    match find_ci(text, OPEN_TAG, 0) {
+        Some(tag) => locate_tagged(text, tag),
+        None => locate_bare(text),
+    }
+}
+
+/// The object inside the `<tool_call>` tag at `tag`, ending at `</tool_call>` or the next
+/// `<tool_call>`, whichever comes first.
+fn locate_tagged(text: &str, tag: usize) -> Result<Located, ParseError> {
+    let mut notes = Vec::new();
+    let body_start = tag + OPEN_TAG.len();
+    let next_open = find_ci(text, OPEN_TAG, body_start);
+    let close = find_ci(text, CLOSE_TAG, body_start);
+    if next_open.is_some() {
+        notes.push("several tool calls; took the first".to_string());
+    }
+    let body_end = match (close, next_open) {
+        (Some(c), Some(n)) => c.min(n),
+        (Some(c), None) => c,
+        (None, Some(n)) => n,
+        (None, None) => {
+            notes.push("missing </tool_call>".to_string());
+            text.len()
+        }
+    };
+    if close.is_none() && next_open.is_some() {
+        notes.push("missing </tool_call>".to_string());
+    }
+    let body = &text[body_start..body_end];
+    let Some(rel) = body.find('{') else {
+        return Err(ParseError::InvalidJson {
+            detail: "no JSON object inside <tool_call>".to_string(),
+        });
+    };
+    let start = body_start + rel;
+    let end = match balanced_end(text, start) {
+        Some(end) if end <= body_end => end,
+        _ => {
+            notes.push("unclosed JSON object".to_string());
+            trim_end_fence(text, start, body_end)
+        }
+    };
+    Ok(Located {
+        object: start..end,
+        call_start: tag,
+        notes,
+    })
+}
+
+/// No tag: the first bare (or fenced) object that looks like an action.
+fn locate_bare(text: &str) -> Result<Located, ParseError> {
+    let mut notes = Vec::new();
+    let mut from = 0;
+    while let Some(rel) = text[from..].find('{') {
+        let start = from + rel;
+        let balanced = balanced_end(text, start);
+        let end = balanced.unwrap_or(text.len());
+        if looks_like_action(&text[start..end]) {
+            notes.push("no <tool_call> tag; used the bare JSON object".to_string());
+            if balanced.is_none() {
+                notes.push("unclosed JSON object".to_string());
+            }
+            let call_start = fence_start(text, start).unwrap_or(start);
+            let end = if balanced.is_none() {
+                trim_end_fence(text, start, end)
+            } else {
+                end
+            };
+            return Ok(Located {
+                object: start..end,
+                call_start,
+                notes,
+            });
+        }
+        from = start + 1;
+    }
+    Err(ParseError::NoToolCall)
+}
+
+fn looks_like_action(candidate: &str) -> bool {
+    let lower = candidate.to_ascii_lowercase();
+    [
+        "\"action",
+        "'action",
+        "action:",
+        "\"arguments",
+        "'arguments",
+        "mobile_use",
+    ]
+    .iter()
+    .any(|k| lower.contains(k))
+}
+
+/// Where a Markdown fence opening right before `start` begins.
+fn fence_start(text: &str, start: usize) -> Option<usize> {
+    let before = text[..start].trim_end();
+    let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line = before[line_start..].trim();
+    line.starts_with("```").then_some(line_start)
+}
+
+/// An unclosed object ends where the text does, less a trailing code fence and whitespace.
+fn trim_end_fence(text: &str, start: usize, end: usize) -> usize {
+    let mut slice = text[start..end].trim_end();
+    if let Some(stripped) = slice.strip_suffix("```") {
+        slice = stripped.trim_end();
+    }
+    start + slice.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locates_the_first_of_several_calls() {
+        let text = "x <tool_call>{\"a\":1}</tool_call> <tool_call>{\"b\":2}</tool_call>";
+        let found = locate_tool_call(text).unwrap();
+        assert_eq!(&text[found.object.clone()], "{\"a\":1}");
+        assert!(found.notes.iter().any(|n| n.contains("several")));
+    }
+}
