@@ -2,7 +2,7 @@
 //! clear errors, token usage and log-probabilities.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 use mobileuse_protocol::messages::ModelUsage;
 use serde::Deserialize;
@@ -260,9 +260,7 @@ impl ModelClient {
                 .headers()
                 .get(reqwest::header::RETRY_AFTER)
                 .and_then(|v| v.to_str().ok())
-                .and_then(|v| v.trim().parse::<f64>().ok())
-                .filter(|s| s.is_finite() && *s >= 0.0)
-                .map(|s| (s * 1000.0) as u64);
+                .and_then(|v| retry_after_ms(v, SystemTime::now()));
             let text = response.text().await.unwrap_or_default();
             let body = snippet(&text);
             let error = match status.as_u16() {
@@ -382,6 +380,19 @@ impl ModelClient {
     }
 }
 
+/// The wait a `Retry-After` header asks for, in ms (RFC 9110 section 10.2.3): a number of
+/// seconds (`120`; a fraction is read too), or an HTTP-date (`Wed, 21 Oct 2015 07:28:00 GMT`)
+/// counted from `now`, zero when it has passed. `None` when the value is neither.
+fn retry_after_ms(value: &str, now: SystemTime) -> Option<u64> {
+    let value = value.trim();
+    if let Ok(seconds) = value.parse::<f64>() {
+        return (seconds.is_finite() && seconds >= 0.0).then_some((seconds * 1000.0) as u64);
+    }
+    let date = httpdate::parse_http_date(value).ok()?;
+    let wait = date.duration_since(now).unwrap_or(Duration::ZERO);
+    Some(u64::try_from(wait.as_millis()).unwrap_or(u64::MAX))
+}
+
 fn with_attempts(error: ModelError, n: u32) -> ModelError {
     match error {
         ModelError::Http {
@@ -405,5 +416,42 @@ fn with_attempts(error: ModelError, n: u32) -> ModelError {
             detail,
         },
         other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn retry_after_is_read_as_seconds() {
+        let now = SystemTime::now();
+        assert_eq!(retry_after_ms("1", now), Some(1000));
+        assert_eq!(retry_after_ms(" 120 ", now), Some(120_000));
+        assert_eq!(retry_after_ms("0.5", now), Some(500));
+        assert_eq!(retry_after_ms("-1", now), None);
+        assert_eq!(retry_after_ms("soon", now), None);
+    }
+
+    #[test]
+    fn retry_after_is_read_as_an_http_date() {
+        // Wed, 21 Oct 2015 07:28:00 GMT
+        let date = std::time::UNIX_EPOCH + Duration::from_secs(1_445_412_480);
+        let value = "Wed, 21 Oct 2015 07:28:00 GMT";
+        assert_eq!(httpdate::fmt_http_date(date), value);
+        let before = date - Duration::from_secs(90);
+        assert_eq!(retry_after_ms(value, before), Some(90_000));
+        // A date that has passed asks for no wait, never a negative one.
+        let after = date + Duration::from_secs(5);
+        assert_eq!(retry_after_ms(value, after), Some(0));
+        // The obsolete forms RFC 9110 still asks recipients to read.
+        assert_eq!(
+            retry_after_ms("Wednesday, 21-Oct-15 07:28:00 GMT", before),
+            Some(90_000)
+        );
+        assert_eq!(
+            retry_after_ms("Wed Oct 21 07:28:00 2015", before),
+            Some(90_000)
+        );
     }
 }
