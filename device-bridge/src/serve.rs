@@ -1,11 +1,12 @@
 //! Putting one device on the bus: its `act`, `capture`, `frame/*` and `info` queryables, its
 //! info publication and its liveliness token. Dropping the [`Presence`] takes it all off.
 
+use std::future::Future;
 use std::sync::Arc;
 
 use mobileuse_protocol::{
     ActionRequest, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode, Frame, FrameId,
-    FrameRequest, Heartbeat, Service, ServiceError,
+    FrameRequest, Heartbeat, Message, Service, ServiceError,
 };
 use tracing::{debug, warn, Instrument};
 
@@ -40,55 +41,43 @@ pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusErro
     // Called inside the device span (see `bridge`); handler tasks carry it on.
     let span = tracing::Span::current();
 
-    let d = device.clone();
-    let act_span = span.clone();
-    let act = bus
-        .serve(
-            &keys.act(&serial),
-            move |request: Envelope<ActionRequest>| {
-                let d = d.clone();
-                async move {
-                    d.act(&request.sender, request.body).await.map_err(|e| {
-                        if let BridgeError::ActionIdTaken(taken) = &e {
-                            warn!(
-                                action_id = %taken.action_id,
-                                refused = %request.sender,
-                                owner = %taken.owner,
-                                "refused an action id another sender used first"
-                            );
-                        }
-                        service_error(&e)
-                    })
+    let act = serve_device(
+        bus,
+        &keys.act(&serial),
+        &device,
+        |d, request: Envelope<ActionRequest>| async move {
+            d.act(&request.sender, request.body).await.map_err(|e| {
+                if let BridgeError::ActionIdTaken(taken) = &e {
+                    warn!(
+                        action_id = %taken.action_id,
+                        refused = %request.sender,
+                        owner = %taken.owner,
+                        "refused an action id another sender used first"
+                    );
                 }
-                .instrument(act_span.clone())
-            },
-        )
-        .await?;
-
-    let d = device.clone();
-    let capture_span = span.clone();
-    let capture = bus
-        .serve(
-            &keys.capture(&serial),
-            move |request: Envelope<CaptureRequest>| {
-                let d = d.clone();
-                async move {
-                    d.capture(request.body.settle.as_ref())
-                        .await
-                        .map_err(|e| service_error(&e))
-                }
-                .instrument(capture_span.clone())
-            },
-        )
-        .await?;
-
-    let d = device.clone();
-    let info = bus
-        .serve(&keys.device_info(&serial), move |_: Envelope<Heartbeat>| {
-            let d = d.clone();
-            async move { Ok::<DeviceInfo, ServiceError>(d.info()) }
-        })
-        .await?;
+                service_error(&e)
+            })
+        },
+    )
+    .await?;
+    let capture = serve_device(
+        bus,
+        &keys.capture(&serial),
+        &device,
+        |d, request: Envelope<CaptureRequest>| async move {
+            d.capture(request.body.settle.as_ref())
+                .await
+                .map_err(|e| service_error(&e))
+        },
+    )
+    .await?;
+    let info = serve_device(
+        bus,
+        &keys.device_info(&serial),
+        &device,
+        |d, _: Envelope<Heartbeat>| async move { Ok::<DeviceInfo, ServiceError>(d.info()) },
+    )
+    .await?;
 
     let frames = serve_frames(bus, device.clone())
         .instrument(span.clone())
@@ -103,6 +92,28 @@ pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusErro
         _frames: frames,
         _token: token,
     })
+}
+
+/// Serves `key` for `device`: each request goes to `handler` with the device, in the span
+/// current when this is called (the device's).
+async fn serve_device<Req, Rep, F, Fut>(
+    bus: &Bus,
+    key: &str,
+    device: &Arc<Device>,
+    handler: F,
+) -> Result<Service, BusError>
+where
+    Req: Message + Send + 'static,
+    Rep: Message + Send + 'static,
+    F: Fn(Arc<Device>, Envelope<Req>) -> Fut + Send + Sync + 'static,
+    Fut: Future<Output = Result<Rep, ServiceError>> + Send + 'static,
+{
+    let device = device.clone();
+    let span = tracing::Span::current();
+    bus.serve(key, move |request| {
+        handler(device.clone(), request).instrument(span.clone())
+    })
+    .await
 }
 
 /// `device/{serial}/frame/*`: the frame id comes from the key each query was sent to.

@@ -30,7 +30,11 @@ pub const MAX_COMMAND_BYTES: usize = 4000;
 const INPUT_TEXT: &str = "input text ";
 const BROADCAST_B64: &str = "am broadcast -a ADB_INPUT_B64 --es msg ";
 
-/// Quotes `word` for `sh -c` so that every character stays literal.
+/// Quotes `word` for `sh -c` so that every character stays literal: the whole word in single
+/// quotes, a `'` as `'\''`. Kept rather than `shlex::try_quote`: shlex picks its quoting per
+/// word (bare, single or double quotes), so an escaped piece's length cannot be counted one
+/// character at a time as [`escaped_len`] must to cut a long text within
+/// [`MAX_COMMAND_BYTES`]; and it refuses a NUL instead of quoting it.
 pub fn shell_quote(word: &str) -> String {
     let mut out = String::with_capacity(word.len() + 2);
     out.push('\'');
@@ -212,6 +216,31 @@ mod tests {
             "spaces are %s: {cmd}"
         );
         assert_eq!(device_view(cmd), text);
+    }
+
+    #[test]
+    fn shell_quote_keeps_every_character_literal() {
+        for word in [
+            "",
+            "'",
+            "it's",
+            "''",
+            "a\nb",
+            "tab\there",
+            "café 牛奶 😀",
+            "$HOME ${PATH}",
+            "`id` $(id)",
+            "back\\slash \"quoted\"",
+            "; | & < > * ? ~ # !",
+        ] {
+            let quoted = shell_quote(word);
+            assert!(
+                quoted.starts_with('\'') && quoted.ends_with('\''),
+                "{quoted}"
+            );
+            assert_eq!(device_view(&quoted), word);
+        }
+        assert_eq!(shell_quote(""), "''");
     }
 
     #[test]

@@ -58,17 +58,25 @@ where
     read_status(stream, request).await
 }
 
+/// Reads the four bytes every reply starts with: a status or a hex length.
+async fn read_four<S>(stream: &mut S, what: &str) -> Result<[u8; 4], AdbError>
+where
+    S: AsyncRead + Unpin,
+{
+    let mut four = [0u8; 4];
+    stream
+        .read_exact(&mut four)
+        .await
+        .map_err(|e| io_error(what, e))?;
+    Ok(four)
+}
+
 /// Reads `OKAY` or `FAIL` + message.
 pub async fn read_status<S>(stream: &mut S, request: &str) -> Result<(), AdbError>
 where
     S: AsyncRead + Unpin,
 {
-    let mut status = [0u8; 4];
-    stream
-        .read_exact(&mut status)
-        .await
-        .map_err(|e| io_error(request, e))?;
-    match &status {
+    match &read_four(stream, request).await? {
         b"OKAY" => Ok(()),
         b"FAIL" => {
             let message = read_string(stream, request).await?;
@@ -92,11 +100,7 @@ pub async fn read_block<S>(stream: &mut S, what: &str) -> Result<Vec<u8>, AdbErr
 where
     S: AsyncRead + Unpin,
 {
-    let mut len = [0u8; 4];
-    stream
-        .read_exact(&mut len)
-        .await
-        .map_err(|e| io_error(what, e))?;
+    let len = read_four(stream, what).await?;
     let len = std::str::from_utf8(&len)
         .ok()
         .and_then(|s| usize::from_str_radix(s, 16).ok())
