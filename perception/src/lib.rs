@@ -148,16 +148,29 @@ pub fn regions(
     after: &FrameView<'_>,
     params: &DiffParams,
 ) -> Option<Regions> {
+    when_same_size(before, after, params, |before, after, params| {
+        match scan(before, after, params, None) {
+            (Some(regions), changed_pixels) => Some(Regions {
+                regions,
+                changed_pixels,
+            }),
+            (None, _) => None, // not reached: without a rule the scan is never cut short
+        }
+    })
+}
+
+/// `find`'s regions when the frames have the same size; `None` when they differ (the rule
+/// of both [`regions`] and [`reference::regions`]).
+pub(crate) fn when_same_size(
+    before: &FrameView<'_>,
+    after: &FrameView<'_>,
+    params: &DiffParams,
+    find: impl FnOnce(&FrameView<'_>, &FrameView<'_>, &DiffParams) -> Option<Regions>,
+) -> Option<Regions> {
     if !before.same_size(after) {
         return None;
     }
-    match scan(before, after, params, None) {
-        (Some(regions), changed_pixels) => Some(Regions {
-            regions,
-            changed_pixels,
-        }),
-        (None, _) => None, // not reached: without a rule the scan is never cut short
-    }
+    find(before, after, params)
 }
 
 /// Steps 1 to 3; `None` regions when `rule` found a whole-screen change.

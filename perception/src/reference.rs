@@ -35,26 +35,43 @@ pub fn regions(
     after: &FrameView<'_>,
     params: &DiffParams,
 ) -> Option<Regions> {
-    if !before.same_size(after) {
-        return None;
-    }
-    let (w, h) = (before.width() as usize, before.height() as usize);
+    crate::when_same_size(before, after, params, |before, after, params| {
+        Some(literal_regions(before, after, params))
+    })
+}
 
-    // 1. Threshold.
+/// Steps 1 to 3 on two frames of the same size, one literal step after the other.
+fn literal_regions(before: &FrameView<'_>, after: &FrameView<'_>, params: &DiffParams) -> Regions {
+    let (w, h) = (before.width() as usize, before.height() as usize);
+    let changed = threshold(before, after, params.threshold_gray);
+    let changed_pixels = changed.iter().filter(|&&c| c).count();
+    let dilated = dilate(&changed, w, h, params.kernel_px);
+    let (label, components) = components(&dilated, w, h);
+    Regions {
+        regions: external_contours(&label, w, &components),
+        changed_pixels,
+    }
+}
+
+/// 1. Threshold: whether each pixel's gray difference is above `threshold_gray`.
+fn threshold(before: &FrameView<'_>, after: &FrameView<'_>, threshold_gray: u8) -> Vec<bool> {
+    let (w, h) = (before.width() as usize, before.height() as usize);
     let mut changed = vec![false; w * h];
     for y in 0..h {
         for x in 0..w {
             changed[y * w + x] =
-                gray_of_difference(before, after, x as u32, y as u32) > params.threshold_gray;
+                gray_of_difference(before, after, x as u32, y as u32) > threshold_gray;
         }
     }
-    let changed_pixels = changed.iter().filter(|&&c| c).count();
+    changed
+}
 
-    // 2. Dilation: out(x, y) is set when in(x + i - a, y + j - a) is, for some 0 <= i, j < k.
-    //    So each set pixel (sx, sy) sets out(sx - i + a, sy - j + a) for all i, j: a k x k
-    //    square. A horizontal run of set pixels sx0..=sx1 paints the union of its pixels'
-    //    squares, the rectangle sx0 + a - (k - 1) ..= sx1 + a over the same k rows.
-    let k = params.kernel_px.max(1) as i64;
+/// 2. Dilation: out(x, y) is set when in(x + i - a, y + j - a) is, for some 0 <= i, j < k.
+///    So each set pixel (sx, sy) sets out(sx - i + a, sy - j + a) for all i, j: a k x k
+///    square. A horizontal run of set pixels sx0..=sx1 paints the union of its pixels'
+///    squares, the rectangle sx0 + a - (k - 1) ..= sx1 + a over the same k rows.
+fn dilate(changed: &[bool], w: usize, h: usize, kernel_px: u32) -> Vec<bool> {
+    let k = kernel_px.max(1) as i64;
     let a = k / 2;
     let mut dilated = vec![false; w * h];
     for sy in 0..h as i64 {
@@ -80,8 +97,12 @@ pub fn regions(
             }
         }
     }
+    dilated
+}
 
-    // 3. 8-connected components by flood fill, numbered in raster order.
+/// 3. 8-connected components by flood fill, numbered in raster order: each pixel's label
+///    (`u32::MAX` for none) and each component's bounding box and first pixel.
+fn components(dilated: &[bool], w: usize, h: usize) -> (Vec<u32>, Vec<(Rect, usize)>) {
     let mut label = vec![u32::MAX; w * h];
     let mut components: Vec<(Rect, usize)> = Vec::new(); // bounding box, first pixel
     for start in 0..w * h {
@@ -117,13 +138,18 @@ pub fn regions(
         };
         components.push((bounding_box, start));
     }
+    (label, components)
+}
 
+/// The external contours: every component not nested in another's filled area, with its
+/// contour's polygon area.
+fn external_contours(label: &[u32], w: usize, components: &[(Rect, usize)]) -> Vec<ChangedRegion> {
     // Each component with its holes filled: on its box plus a one-pixel margin, everything
     // not reachable 4-wise from the margin through pixels outside the component.
     let filled: Vec<Vec<bool>> = components
         .iter()
         .enumerate()
-        .map(|(id, (b, _))| filled_component(&label, w, id as u32, b))
+        .map(|(id, (b, _))| filled_component(label, w, id as u32, b))
         .collect();
     let is_filled = |c: usize, p: usize| {
         let b = components[c].0;
@@ -135,43 +161,42 @@ pub fn regions(
             && py < b.bottom()
             && filled[c][(py - b.y + 1) as usize * gw + (px - b.x + 1) as usize]
     };
-
     let mut regions = Vec::new();
     for (d, &(bounding_box, first)) in components.iter().enumerate() {
         // Nested: inside another component's filled area, so no external contour.
         if (0..components.len()).any(|c| c != d && is_filled(c, first)) {
             continue;
         }
-        // The contour's polygon area: each 2x2 window of the filled grid adds 1 if all four
-        // pixels are set, 1/2 if three are.
-        let (gw, gh) = (
-            bounding_box.width as usize + 2,
-            bounding_box.height as usize + 2,
-        );
-        let grid = &filled[d];
-        let mut area_x2 = 0;
-        for y in 0..gh - 1 {
-            for x in 0..gw - 1 {
-                let set = [(0, 0), (1, 0), (0, 1), (1, 1)]
-                    .iter()
-                    .filter(|(dx, dy)| grid[(y + dy) * gw + x + dx])
-                    .count();
-                area_x2 += match set {
-                    4 => 2,
-                    3 => 1,
-                    _ => 0,
-                };
-            }
-        }
         regions.push(ChangedRegion {
             bounding_box,
-            contour_area_x2: area_x2,
+            contour_area_x2: contour_area_x2(&filled[d], &bounding_box),
         });
     }
-    Some(Regions {
-        regions,
-        changed_pixels,
-    })
+    regions
+}
+
+/// Twice the contour's polygon area: each 2x2 window of the filled grid (the box plus a
+/// one-pixel margin) adds 1 if all four pixels are set, 1/2 if three are.
+fn contour_area_x2(grid: &[bool], bounding_box: &Rect) -> u64 {
+    let (gw, gh) = (
+        bounding_box.width as usize + 2,
+        bounding_box.height as usize + 2,
+    );
+    let mut area_x2 = 0;
+    for y in 0..gh - 1 {
+        for x in 0..gw - 1 {
+            let set = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                .iter()
+                .filter(|(dx, dy)| grid[(y + dy) * gw + x + dx])
+                .count();
+            area_x2 += match set {
+                4 => 2,
+                3 => 1,
+                _ => 0,
+            };
+        }
+    }
+    area_x2
 }
 
 fn filled_component(label: &[u32], w: usize, id: u32, b: &Rect) -> Vec<bool> {

@@ -220,84 +220,111 @@ pub(crate) fn external_regions(
 ) -> Option<Vec<ChangedRegion>> {
     let runs = Runs::of(mask, false);
     let (component, count) = runs.label(true);
+    let (offsets, order) = group_by_component(&component, count);
+    let mut found = Vec::with_capacity(count);
+    for c in 0..count {
+        let members = &order[offsets[c]..offsets[c + 1]];
+        found.push(measure(&runs, members, rule)?);
+    }
+    Some(without_nested(found))
+}
 
-    // Runs grouped by component (counting sort keeps raster order inside a component).
+/// The run indices grouped by component (a counting sort, which keeps raster order inside a
+/// component): component `c`'s runs are `order[offsets[c]..offsets[c + 1]]`.
+fn group_by_component(component: &[u32], count: usize) -> (Vec<usize>, Vec<usize>) {
     let mut offsets = vec![0usize; count + 1];
-    for &c in &component {
+    for &c in component {
         offsets[c as usize + 1] += 1;
     }
     for c in 0..count {
         offsets[c + 1] += offsets[c];
     }
-    let mut order = vec![0usize; runs.runs.len()];
+    let mut order = vec![0usize; component.len()];
     let mut next = offsets.clone();
     for (i, &c) in component.iter().enumerate() {
         order[next[c as usize]] = i;
         next[c as usize] += 1;
     }
+    (offsets, order)
+}
 
-    struct Found {
-        region: ChangedRegion,
-        first_pixel: (u32, u32),
-        filled: Option<BitMask>,
-    }
-    let mut found = Vec::with_capacity(count);
-    for c in 0..count {
-        let members = &order[offsets[c]..offsets[c + 1]];
-        let (mut x0, mut x1) = (u32::MAX, 0);
-        let (mut y0, mut y1) = (u32::MAX, 0);
-        for &i in members {
-            let r = runs.runs[i];
-            x0 = x0.min(r.start);
-            x1 = x1.max(r.end);
-            y0 = y0.min(r.y);
-            y1 = y1.max(r.y + 1);
+/// One component, measured.
+struct Found {
+    region: ChangedRegion,
+    first_pixel: (u32, u32),
+    /// Its local mask with the holes filled, when it has holes.
+    filled: Option<BitMask>,
+}
+
+/// The box and contour area of the component made of `members` (indices into `runs`);
+/// `None` when it satisfies `rule`.
+fn measure(runs: &Runs, members: &[usize], rule: Option<WholeScreenRule>) -> Option<Found> {
+    let bounding_box = bounding_box(runs, members);
+    let mut local = local_mask(runs, members, &bounding_box);
+    let mut quads = Quads::of(&local);
+    if let Some(rule) = rule {
+        if bounding_box.area_px() >= rule.min_box_area_px
+            && quads.contour_area_x2() > rule.min_area_x2
+        {
+            return None;
         }
-        let bounding_box = Rect {
-            x: x0,
-            y: y0,
-            width: x1 - x0,
-            height: y1 - y0,
-        };
-        let mut local = BitMask::new(
-            bounding_box.width as usize + 2,
-            bounding_box.height as usize + 2,
+    }
+    let filled = if quads.has_holes() {
+        fill_holes(&mut local);
+        quads = Quads::of(&local);
+        Some(local)
+    } else {
+        None
+    };
+    let first = runs.runs[members[0]];
+    Some(Found {
+        region: ChangedRegion {
+            bounding_box,
+            contour_area_x2: quads.contour_area_x2(),
+        },
+        first_pixel: (first.start, first.y),
+        filled,
+    })
+}
+
+fn bounding_box(runs: &Runs, members: &[usize]) -> Rect {
+    let (mut x0, mut x1) = (u32::MAX, 0);
+    let (mut y0, mut y1) = (u32::MAX, 0);
+    for &i in members {
+        let r = runs.runs[i];
+        x0 = x0.min(r.start);
+        x1 = x1.max(r.end);
+        y0 = y0.min(r.y);
+        y1 = y1.max(r.y + 1);
+    }
+    Rect {
+        x: x0,
+        y: y0,
+        width: x1 - x0,
+        height: y1 - y0,
+    }
+}
+
+/// The component's runs drawn into a mask of its box plus one clear pixel of margin.
+fn local_mask(runs: &Runs, members: &[usize], bounding_box: &Rect) -> BitMask {
+    let (x0, y0) = (bounding_box.x, bounding_box.y);
+    let mut local = BitMask::new(
+        bounding_box.width as usize + 2,
+        bounding_box.height as usize + 2,
+    );
+    for &i in members {
+        let r = runs.runs[i];
+        local.set_span(
+            (r.y - y0) as usize + 1,
+            (r.start - x0) as usize + 1,
+            (r.end - x0) as usize + 1,
         );
-        for &i in members {
-            let r = runs.runs[i];
-            local.set_span(
-                (r.y - y0) as usize + 1,
-                (r.start - x0) as usize + 1,
-                (r.end - x0) as usize + 1,
-            );
-        }
-        let mut quads = Quads::of(&local);
-        if let Some(rule) = rule {
-            if bounding_box.area_px() >= rule.min_box_area_px
-                && quads.contour_area_x2() > rule.min_area_x2
-            {
-                return None;
-            }
-        }
-        let filled = if quads.has_holes() {
-            fill_holes(&mut local);
-            quads = Quads::of(&local);
-            Some(local)
-        } else {
-            None
-        };
-        let first = runs.runs[members[0]];
-        found.push(Found {
-            region: ChangedRegion {
-                bounding_box,
-                contour_area_x2: quads.contour_area_x2(),
-            },
-            first_pixel: (first.start, first.y),
-            filled,
-        });
     }
+    local
+}
 
-    // A component lying in another's hole has no external contour.
+/// The regions less those of components lying in another's hole (no external contour).
+fn without_nested(found: Vec<Found>) -> Vec<ChangedRegion> {
     let mut nested = vec![false; found.len()];
     for outer in &found {
         let Some(filled) = &outer.filled else {
@@ -314,14 +341,12 @@ pub(crate) fn external_regions(
             }
         }
     }
-    Some(
-        found
-            .into_iter()
-            .zip(nested)
-            .filter(|(_, is_nested)| !is_nested)
-            .map(|(f, _)| f.region)
-            .collect(),
-    )
+    found
+        .into_iter()
+        .zip(nested)
+        .filter(|(_, is_nested)| !is_nested)
+        .map(|(f, _)| f.region)
+        .collect()
 }
 
 #[cfg(test)]
