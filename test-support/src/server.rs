@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 use tokio::net::TcpListener;
 use tokio::task::JoinSet;
 
-use crate::script::{Behaviour, Exhausted, LogprobSpec, Script};
+use crate::script::{Behaviour, Exhausted, LogprobSpec, Script, ScriptEntry};
 use crate::tokens::scripted_logprobs;
 
 /// The role given to a request with no `Role:` line and no model mapping.
@@ -238,6 +238,11 @@ async fn accept_loop(listener: TcpListener, shared: Shared) {
 fn json_response(status: StatusCode, body: &Value) -> Response<Full<Bytes>> {
     let mut response = Response::new(Full::new(Bytes::from(body.to_string())));
     *response.status_mut() = status;
+    with_json_type(response)
+}
+
+/// `response` labelled `Content-Type: application/json`.
+fn with_json_type(mut response: Response<Full<Bytes>>) -> Response<Full<Bytes>> {
     response.headers_mut().insert(
         hyper::header::CONTENT_TYPE,
         hyper::header::HeaderValue::from_static("application/json"),
@@ -341,79 +346,11 @@ async fn chat(
         .unwrap_or_default()
         .to_string();
     // Decide the role and take the next entry under the lock; act after releasing it.
-    let (entry, index, role) = {
-        let mut inner = lock(&shared);
-        let mut record = RecordedRequest {
-            seq: inner.log.len(),
-            role: String::new(),
-            path,
-            authorization: authorization.clone(),
-            body: body.clone(),
-            entry: None,
-            entry_label: None,
-        };
-        let role = role_marker(&record.all_text())
-            .or_else(|| inner.script.model_roles.get(&model).cloned())
-            .unwrap_or_else(|| DEFAULT_ROLE.to_string());
-        record.role = role.clone();
-        if let Some(key) = &inner.script.api_key {
-            if authorization.as_deref() != Some(format!("Bearer {key}").as_str()) {
-                inner.log.push(record);
-                return Ok(json_response(
-                    StatusCode::UNAUTHORIZED,
-                    &error_body("Incorrect API key provided.", "AuthenticationError", 401),
-                ));
-            }
-        }
-        if !inner.script.models.is_empty() && !inner.script.models.contains(&model) {
-            inner.log.push(record);
-            return Ok(json_response(
-                StatusCode::NOT_FOUND,
-                &error_body(
-                    &format!("The model `{model}` does not exist."),
-                    "NotFoundError",
-                    404,
-                ),
-            ));
-        }
-        let Some(entries) = inner.script.roles.get(&role).cloned() else {
-            inner.log.push(record);
-            return Ok(json_response(
-                StatusCode::GONE,
-                &error_body(
-                    &format!("scripted model: no script for role `{role}`"),
-                    "ScriptError",
-                    410,
-                ),
-            ));
-        };
-        let cursor = inner.cursors.get(&role).copied().unwrap_or(0);
-        let index = if cursor < entries.len() {
-            inner.cursors.insert(role.clone(), cursor + 1);
-            cursor
-        } else if inner.script.when_exhausted == Exhausted::RepeatLast && !entries.is_empty() {
-            entries.len() - 1
-        } else {
-            inner.log.push(record);
-            return Ok(json_response(
-                StatusCode::GONE,
-                &error_body(
-                    &format!(
-                        "scripted model: role `{role}` used all {} scripted replies",
-                        entries.len()
-                    ),
-                    "ScriptError",
-                    410,
-                ),
-            ));
-        };
-        let entry = entries[index].clone();
-        record.entry = Some(index);
-        record.entry_label = entry.label.clone();
-        inner.log.push(record);
-        inner.used.entry(role.clone()).or_default().push(index);
-        (entry, index, role)
+    let turn = match take_turn(&shared, path, authorization, &body, &model) {
+        Ok(turn) => turn,
+        Err(refusal) => return Ok(refusal),
     };
+    let Turn { entry, index, role } = turn;
     if entry.latency_ms > 0 {
         tokio::time::sleep(Duration::from_millis(entry.latency_ms)).await;
     }
@@ -428,33 +365,135 @@ async fn chat(
     };
     Ok(match behaviour {
         Behaviour::Hang => match std::future::pending::<Infallible>().await {},
-        Behaviour::HttpError(status) => {
-            let code = StatusCode::from_u16(status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
-            let message = entry
-                .body
-                .clone()
-                .unwrap_or_else(|| format!("scripted error {status} ({role} entry {index})"));
-            let mut response = json_response(code, &error_body(&message, "ScriptedError", status));
-            if let Some(s) = entry.retry_after_s {
-                if let Ok(v) = hyper::header::HeaderValue::from_str(&s.to_string()) {
-                    response.headers_mut().insert(hyper::header::RETRY_AFTER, v);
-                }
-            }
-            response
-        }
+        Behaviour::HttpError(status) => scripted_error(&entry, status, &role, index),
         Behaviour::Garbage(text) => {
-            let mut response = Response::new(Full::new(Bytes::from(text.to_string())));
-            response.headers_mut().insert(
-                hyper::header::CONTENT_TYPE,
-                hyper::header::HeaderValue::from_static("application/json"),
-            );
-            response
+            with_json_type(Response::new(Full::new(Bytes::from(text.to_string()))))
         }
         Behaviour::Reply(text, spec) => json_response(
             StatusCode::OK,
             &completion(&body, &model, text, &spec, index),
         ),
     })
+}
+
+/// The script entry that answers one chat request: its index in the role's script.
+struct Turn {
+    entry: ScriptEntry,
+    index: usize,
+    role: String,
+}
+
+/// Records the request and takes its role's next entry, or the refusal to send instead (a
+/// wrong API key, an unknown model, no script for the role, or none left).
+fn take_turn(
+    shared: &Shared,
+    path: String,
+    authorization: Option<String>,
+    body: &Value,
+    model: &str,
+) -> Result<Turn, Response<Full<Bytes>>> {
+    let mut inner = lock(shared);
+    let mut record = RecordedRequest {
+        seq: inner.log.len(),
+        role: String::new(),
+        path,
+        authorization,
+        body: body.clone(),
+        entry: None,
+        entry_label: None,
+    };
+    let role = role_marker(&record.all_text())
+        .or_else(|| inner.script.model_roles.get(model).cloned())
+        .unwrap_or_else(|| DEFAULT_ROLE.to_string());
+    record.role = role.clone();
+    let taken = match refusal(&inner.script, record.authorization.as_deref(), model) {
+        Some(refusal) => Err(refusal),
+        None => next_index(&mut inner, &role),
+    };
+    let index = match taken {
+        Ok(index) => index,
+        Err(refusal) => {
+            inner.log.push(record);
+            return Err(refusal);
+        }
+    };
+    let entry = inner.script.roles[&role][index].clone();
+    record.entry = Some(index);
+    record.entry_label = entry.label.clone();
+    inner.log.push(record);
+    inner.used.entry(role.clone()).or_default().push(index);
+    Ok(Turn { entry, index, role })
+}
+
+/// The answer to a request with the wrong API key or for a model the script does not serve.
+fn refusal(
+    script: &Script,
+    authorization: Option<&str>,
+    model: &str,
+) -> Option<Response<Full<Bytes>>> {
+    if let Some(key) = &script.api_key {
+        if authorization != Some(format!("Bearer {key}").as_str()) {
+            return Some(json_response(
+                StatusCode::UNAUTHORIZED,
+                &error_body("Incorrect API key provided.", "AuthenticationError", 401),
+            ));
+        }
+    }
+    if !script.models.is_empty() && !script.models.iter().any(|m| m == model) {
+        return Some(json_response(
+            StatusCode::NOT_FOUND,
+            &error_body(
+                &format!("The model `{model}` does not exist."),
+                "NotFoundError",
+                404,
+            ),
+        ));
+    }
+    None
+}
+
+/// Advances `role`'s cursor: the index of its next entry (the last again when the script
+/// says to repeat it), or `410 Gone` when the role has no script or none left.
+fn next_index(inner: &mut Inner, role: &str) -> Result<usize, Response<Full<Bytes>>> {
+    let gone = |message: String| {
+        json_response(StatusCode::GONE, &error_body(&message, "ScriptError", 410))
+    };
+    let Some(count) = inner.script.roles.get(role).map(Vec::len) else {
+        return Err(gone(format!("scripted model: no script for role `{role}`")));
+    };
+    let cursor = inner.cursors.get(role).copied().unwrap_or(0);
+    if cursor < count {
+        inner.cursors.insert(role.to_owned(), cursor + 1);
+        Ok(cursor)
+    } else if inner.script.when_exhausted == Exhausted::RepeatLast && count > 0 {
+        Ok(count - 1)
+    } else {
+        Err(gone(format!(
+            "scripted model: role `{role}` used all {count} scripted replies"
+        )))
+    }
+}
+
+/// An entry's `http_error`: an OpenAI-style error body, with its `Retry-After` if it has one.
+fn scripted_error(
+    entry: &ScriptEntry,
+    status: u16,
+    role: &str,
+    index: usize,
+) -> Response<Full<Bytes>> {
+    let code = StatusCode::from_u16(status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    let message = entry
+        .body
+        .clone()
+        .unwrap_or_else(|| format!("scripted error {status} ({role} entry {index})"));
+    let mut response = json_response(code, &error_body(&message, "ScriptedError", status));
+    if let Some(s) = entry.retry_after_s {
+        response.headers_mut().insert(
+            hyper::header::RETRY_AFTER,
+            hyper::header::HeaderValue::from(s),
+        );
+    }
+    response
 }
 
 fn completion(request: &Value, model: &str, text: &str, spec: &LogprobSpec, index: usize) -> Value {
