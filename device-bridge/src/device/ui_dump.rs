@@ -35,14 +35,14 @@ mod tests {
         let dump = "<?xml version='1.0' encoding='UTF-8' standalone='yes' ?><hierarchy rotation=\"0\">\
             <node index=\"0\" text=\"\" focused=\"false\"><node index=\"0\" text=\"a&lt;b&gt;&#10;&quot;c&quot; &apos;d&apos; caf\u{e9}\" focused=\"true\" /></node>\
             </hierarchy>UI hierchary dumped to: /dev/tty\n";
-        // a<b>, a newline, "c", 'd', café: 16 characters.
-        assert_eq!(focused_text_len(dump), Some(16));
+        // a<b>, a newline, "c", a space, 'd', a space, café: 17 characters.
+        assert_eq!(focused_text_len(dump), Some(17));
         assert_eq!(
             focused_text_len("ERROR: null root node returned by UiTestAutomationBridge."),
             None
         );
         assert_eq!(
-            focused_text_len("<hierarchy><node focused=\"true\"></hierarchy>"),
+            focused_text_len("<hierarchy><node focused=\"true\" /></hierarchy>"),
             None
         );
     }
