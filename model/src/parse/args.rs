@@ -9,6 +9,7 @@ use serde_json::{Map, Value};
 use crate::coords::{CoordinateContract, ModelPoint};
 use crate::error::ParseError;
 
+/// The keys a point (a swipe's start) may be given under.
 pub(super) const COORD_KEYS: &[&str] = &[
     "coordinate",
     "coordinates",
@@ -22,6 +23,7 @@ pub(super) const COORD_KEYS: &[&str] = &[
     "start_coordinate",
     "box",
 ];
+/// The keys a swipe's end may be given under.
 pub(super) const COORD2_KEYS: &[&str] = &[
     "coordinate2",
     "end_box",
@@ -30,6 +32,7 @@ pub(super) const COORD2_KEYS: &[&str] = &[
     "end",
     "end_position",
 ];
+/// The keys the text of `type` may be given under.
 pub(super) const TEXT_KEYS: &[&str] = &["text", "content", "value", "input", "keys"];
 
 /// The first of `keys` (case-insensitive) with a non-null value.
@@ -41,6 +44,7 @@ pub(super) fn first<'a>(args: &'a Map<String, Value>, keys: &[&str]) -> Option<&
     })
 }
 
+/// A string, number or boolean as text.
 pub(super) fn value_text(v: &Value) -> Option<String> {
     match v {
         Value::String(s) => Some(s.clone()),
@@ -50,6 +54,7 @@ pub(super) fn value_text(v: &Value) -> Option<String> {
     }
 }
 
+/// The non-empty text under the first of `keys` present; the error names `keys[0]`.
 pub(super) fn required_text(
     args: &Map<String, Value>,
     action: &'static str,
@@ -76,6 +81,7 @@ pub(super) fn required_text(
     Ok(text)
 }
 
+/// A system button named in any of the usual ways (`Back`, `KEYCODE_HOME`, `press_enter`, ...).
 pub(super) fn button_from(v: &Value) -> Result<SystemButton, ParseError> {
     let text = value_text(v).unwrap_or_default();
     let norm = text.trim().to_ascii_lowercase();
@@ -96,6 +102,7 @@ pub(super) fn button_from(v: &Value) -> Result<SystemButton, ParseError> {
     }
 }
 
+/// A terminate status: a boolean, or success/failure in any of the usual words.
 pub(super) fn status_from(v: &Value) -> Result<TerminateStatus, ParseError> {
     if let Value::Bool(b) = v {
         return Ok(if *b {
@@ -233,6 +240,7 @@ fn point_from(v: &Value) -> Result<ModelPoint, String> {
     }
 }
 
+/// A number, or a string holding one.
 fn number(v: &Value) -> Option<f64> {
     match v {
         Value::Number(n) => n.as_f64(),
@@ -241,6 +249,8 @@ fn number(v: &Value) -> Option<f64> {
     }
 }
 
+/// The point under the first of `keys` present (for the start keys also a bare `x` and
+/// `y`); `None` when there is none.
 pub(super) fn find_point(
     args: &Map<String, Value>,
     keys: &[&str],
@@ -271,6 +281,7 @@ pub(super) fn find_point(
     Ok(None)
 }
 
+/// `p` when it lies in the contract's model space (with its tolerance).
 pub(super) fn checked(
     p: ModelPoint,
     action: &'static str,
@@ -289,6 +300,7 @@ pub(super) fn checked(
     }
 }
 
+/// The action's point, in the model space: missing or out of range is an error.
 pub(super) fn required_point(
     args: &Map<String, Value>,
     action: &'static str,
