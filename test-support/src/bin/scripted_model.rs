@@ -43,30 +43,9 @@ async fn main() -> anyhow::Result<()> {
         out.flush()?;
     }
     tracing::info!(base_url = %server.base_url(), "scripted model server ready");
-    shutdown_signal().await;
+    // The same SIGTERM/Ctrl-C wait as every mobileuse process.
+    mobileuse_runtime::shutdown::signal().await;
     tracing::info!("scripted model server stopping");
     drop(server);
     Ok(())
-}
-
-async fn shutdown_signal() {
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{signal, SignalKind};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => {
-                tokio::select! {
-                    _ = tokio::signal::ctrl_c() => {}
-                    _ = term.recv() => {}
-                }
-            }
-            Err(_) => {
-                let _ = tokio::signal::ctrl_c().await;
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-    }
 }
