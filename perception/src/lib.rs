@@ -25,9 +25,12 @@
 //!    count (a solid `w x h` box has area `(w - 1)(h - 1)`, so a lone changed pixel, grown to
 //!    20x20, has area 361 and is dropped).
 //! 4. Regions with area > `min_area_px` are kept; if one of them covers at least
-//!    `whole_screen_percent` (90) of the frame, the whole screen changed and there are no
-//!    boxes; else the `max_boxes` (2) largest by area, ties in raster order of their first
-//!    pixel. Frames of different sizes (a rotation) count as a whole-screen change.
+//!    `whole_screen_percent` (100: one box over the whole frame, the reference's rule) of the
+//!    frame, the whole screen changed and there are no boxes; else, as in the reference,
+//!    more than `max_boxes` (2) regions get no boxes at all (too many changes to point at;
+//!    [`BeyondMax::Largest`] boxes the largest instead), and at most 2 are boxed, largest
+//!    first, ties in raster order of their first pixel. Frames of different sizes (a
+//!    rotation) count as a whole-screen change.
 //!
 //! # Why it is fast and why it gives the same boxes
 //! Step 1 is one pass over both buffers that writes one bit per pixel (64-pixel chunks that
@@ -58,11 +61,24 @@ pub struct DiffParams {
     pub kernel_px: u32,
     /// Regions whose contour area is at most this are dropped.
     pub min_area_px: u32,
-    /// At most this many boxes, the largest.
+    /// At most this many boxes.
     pub max_boxes: usize,
+    /// What to draw when more regions than `max_boxes` changed.
+    pub beyond_max: BeyondMax,
     /// A kept region whose box covers at least this share of the frame means the whole
-    /// screen changed.
+    /// screen changed: 100 (the default, the reference's rule) is one box over the whole
+    /// frame; 90 also takes a page change that leaves the status bar as it was.
     pub whole_screen_percent: u32,
+}
+
+/// What Perception does when more regions changed than it may box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BeyondMax {
+    /// The reference's rule: too many changes to point at, so no boxes and nothing said
+    /// about them.
+    NoBoxes,
+    /// Box the `max_boxes` largest (this project's earlier choice).
+    Largest,
 }
 
 impl Default for DiffParams {
@@ -72,7 +88,8 @@ impl Default for DiffParams {
             kernel_px: 20,
             min_area_px: 1000,
             max_boxes: 2,
-            whole_screen_percent: 90,
+            beyond_max: BeyondMax::NoBoxes,
+            whole_screen_percent: 100,
         }
     }
 }
@@ -84,6 +101,9 @@ pub struct Changes {
     /// the whole screen did.
     pub boxes: Vec<Rect>,
     pub whole_screen: bool,
+    /// More regions changed than `max_boxes` and [`BeyondMax::NoBoxes`] drew none: there is
+    /// nothing to point at.
+    pub too_many: bool,
     /// Pixels whose difference is above the threshold, before dilation.
     pub changed_pixels: usize,
 }
@@ -137,6 +157,7 @@ pub fn changed_regions(
         (None, changed_pixels) => Changes {
             boxes: Vec::new(),
             whole_screen: true,
+            too_many: false,
             changed_pixels,
         },
     }
@@ -193,6 +214,7 @@ pub(crate) fn size_change(after: &FrameView<'_>) -> Changes {
     Changes {
         boxes: Vec::new(),
         whole_screen: true,
+        too_many: false,
         changed_pixels: after.width() as usize * after.height() as usize,
     }
 }
@@ -212,6 +234,10 @@ pub(crate) fn select(found: &Regions, frame: &FrameView<'_>, params: &DiffParams
     if whole_screen {
         kept.clear();
     }
+    let too_many = kept.len() > params.max_boxes && params.beyond_max == BeyondMax::NoBoxes;
+    if too_many {
+        kept.clear();
+    }
     // Stable: equal areas keep raster order.
     kept.sort_by_key(|r| std::cmp::Reverse(r.contour_area_x2));
     Changes {
@@ -221,15 +247,17 @@ pub(crate) fn select(found: &Regions, frame: &FrameView<'_>, params: &DiffParams
             .map(|r| r.bounding_box)
             .collect(),
         whole_screen,
+        too_many,
         changed_pixels: found.changed_pixels,
     }
 }
 
-/// The default height of the status bar strip ignored by [`no_visible_change`]: 3% of the
-/// frame height, rounded up (72 px on a 2400 px tall frame).
+/// The default height of the status bar strip ignored by [`no_visible_change`] and by the
+/// bridge's content hash: the reference's 3.5% of the frame height, rounded up (84 px on a
+/// 2400 px tall frame).
 pub fn default_status_bar_px(height_px: u32) -> u32 {
-    // At most u32::MAX * 3 / 100, which fits.
-    (u64::from(height_px) * 3).div_ceil(100) as u32
+    // At most u32::MAX * 35 / 1000, which fits.
+    (u64::from(height_px) * 35).div_ceil(1000) as u32
 }
 
 /// Whether nothing visible changed below the status bar (the top `status_bar_px` rows, whose

@@ -6,8 +6,8 @@ mod common;
 
 use common::scenes::{self, Canvas, Case, STATUS_BAR_PX};
 use mobileuse_perception::{
-    changed_regions, default_status_bar_px, no_visible_change, reference, regions, Changes,
-    DiffParams, FrameView, PixelLayout, Rect,
+    changed_regions, default_status_bar_px, no_visible_change, reference, regions, BeyondMax,
+    Changes, DiffParams, FrameView, PixelLayout, Rect,
 };
 use proptest::prelude::*;
 
@@ -113,13 +113,17 @@ fn pair() -> impl Strategy<Value = Pair> {
 }
 
 fn params() -> impl Strategy<Value = DiffParams> {
-    (0u8..12, 0u32..26, 0u32..600, 1usize..4, 50u32..101).prop_map(
-        |(threshold_gray, kernel_px, min_area_px, max_boxes, whole_screen_percent)| DiffParams {
-            threshold_gray,
-            kernel_px,
-            min_area_px,
-            max_boxes,
-            whole_screen_percent,
+    let beyond = prop_oneof![Just(BeyondMax::NoBoxes), Just(BeyondMax::Largest)];
+    (0u8..12, 0u32..26, 0u32..600, 1usize..4, beyond, 50u32..101).prop_map(
+        |(threshold_gray, kernel_px, min_area_px, max_boxes, beyond_max, whole_screen_percent)| {
+            DiffParams {
+                threshold_gray,
+                kernel_px,
+                min_area_px,
+                max_boxes,
+                beyond_max,
+                whole_screen_percent,
+            }
         },
     )
 }
@@ -142,8 +146,12 @@ proptest! {
 }
 
 fn check(case: &Case) -> Changes {
+    check_with(case, &DiffParams::default())
+}
+
+fn check_with(case: &Case, params: &DiffParams) -> Changes {
     let (before, after) = (rgba(&case.before), rgba(&case.after));
-    let params = DiffParams::default();
+    let params = *params;
     let fast = changed_regions(&before, &after, &params);
     assert_eq!(
         regions(&before, &after, &params),
@@ -173,6 +181,7 @@ fn no_change_gives_no_boxes() {
         Changes {
             boxes: vec![],
             whole_screen: false,
+            too_many: false,
             changed_pixels: 0
         }
     );
@@ -226,10 +235,23 @@ fn a_dialog_is_one_box() {
 
 #[test]
 fn a_scrim_or_a_new_page_is_a_whole_screen_change() {
+    // The reference's rule (the default): only one box over the whole frame is a
+    // whole-screen change; a scrim that leaves the status bar as it was is one big box.
+    // `whole_screen_percent: 90` (this project's earlier rule) takes it as whole-screen.
+    let ninety = DiffParams {
+        whole_screen_percent: 90,
+        ..DiffParams::default()
+    };
     for case in [scenes::dimmed_dialog(), scenes::full_screen_change()] {
-        let changes = check(&case);
+        let changes = check_with(&case, &ninety);
         assert!(changes.whole_screen, "{}", case.name);
         assert!(changes.boxes.is_empty(), "{}", case.name);
+        let changes = check(&case);
+        if !changes.whole_screen {
+            assert_eq!(changes.boxes.len(), 1, "{}", case.name);
+            let area = u64::from(changes.boxes[0].width) * u64::from(changes.boxes[0].height);
+            assert!(area * 10 >= 9 * 1080 * 2400, "{}: one big box", case.name);
+        }
     }
 }
 
@@ -323,4 +345,44 @@ fn buffers_of_the_wrong_size_are_rejected() {
     assert!(FrameView::new(&[0; 11], 2, 2, PixelLayout::Rgb8).is_err());
     assert!(FrameView::new(&[], 0, 2, PixelLayout::Rgb8).is_err());
     assert!(FrameView::new(&[0; 16], 2, 2, PixelLayout::Rgba8).is_ok());
+}
+
+#[test]
+fn more_than_two_regions_get_no_boxes_as_in_the_reference() {
+    // DESIGN.md section 1 (the paper's Perception module): at most 2 changed regions are
+    // boxed; with more than 2 it draws none and says nothing about the change.
+    let before = Canvas::new(1080, 2400, [250, 250, 250]);
+    let mut two = before.clone();
+    two.fill(100, 400, 200, 200, [20, 20, 20]);
+    two.fill(700, 1200, 200, 200, [20, 20, 20]);
+    let mut three = two.clone();
+    three.fill(100, 2000, 200, 200, [20, 20, 20]);
+    let params = DiffParams::default();
+    let changes = changed_regions(&rgba(&before), &rgba(&two), &params);
+    assert_eq!(changes.boxes.len(), 2);
+    assert!(!changes.too_many);
+    let changes = changed_regions(&rgba(&before), &rgba(&three), &params);
+    assert!(changes.boxes.is_empty() && changes.too_many && !changes.whole_screen);
+    let largest = DiffParams {
+        beyond_max: BeyondMax::Largest,
+        ..params
+    };
+    let changes = changed_regions(&rgba(&before), &rgba(&three), &largest);
+    assert_eq!(
+        changes.boxes.len(),
+        2,
+        "the project's earlier choice, kept as an option"
+    );
+}
+
+#[test]
+fn the_status_bar_strip_is_the_references_3_5_percent() {
+    assert_eq!(default_status_bar_px(2400), 84);
+    assert_eq!(default_status_bar_px(1600), 56);
+    assert_eq!(default_status_bar_px(1), 1, "rounded up");
+    assert_eq!(
+        DiffParams::default().whole_screen_percent,
+        100,
+        "one full-frame box"
+    );
 }

@@ -32,6 +32,8 @@ pub struct Reflector {
 struct Perceived {
     boxes: Vec<Rect>,
     whole_screen: bool,
+    /// More changed regions than Perception boxes: none drawn, nothing said.
+    too_many: bool,
     unchanged: bool,
     before_png: Vec<u8>,
     after_png: Vec<u8>,
@@ -46,6 +48,10 @@ impl Perceived {
         if self.whole_screen {
             return "The whole screen changed (a new page or app), so no regions are boxed."
                 .to_owned();
+        }
+        if self.too_many {
+            // The reference says nothing about the change then: too many places to point at.
+            return "Not computed for this pair.".to_owned();
         }
         if self.boxes.is_empty() {
             return "Only small changes (below the size that gets a box).".to_owned();
@@ -104,6 +110,7 @@ fn perceive(before_png: &[u8], after_png: &[u8]) -> Result<Perceived, String> {
             })
             .collect(),
         whole_screen: changes.whole_screen,
+        too_many: changes.too_many,
         unchanged,
         before_png: encode_png(&before_boxed)?,
         after_png: encode_png(&after_boxed)?,

@@ -124,8 +124,8 @@ async fn exploration_stores_knowledge_that_a_later_task_prompt_contains() {
     for call in &explorer_calls {
         let temperature = call.body["temperature"].as_f64().unwrap();
         assert!(
-            (temperature - 0.7).abs() < 1e-6,
-            "explores at 0.7: {temperature}"
+            (temperature - 1.0).abs() < 1e-6,
+            "explores at the paper's temperature 1: {temperature}"
         );
         assert_eq!(call.image_urls().len(), 1);
         assert!(call.all_text().contains("You never uninstall apps"));
