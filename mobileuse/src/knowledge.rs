@@ -57,8 +57,23 @@ impl KnowledgeArgs {
     }
 }
 
+/// Opens the store, creating it (for `import`).
 fn open(args: &KnowledgeArgs) -> anyhow::Result<KnowledgeStore> {
     let path = args.db.clone().unwrap_or_else(store::default_path);
+    Ok(KnowledgeStore::open(&path)?)
+}
+
+/// Opens a store that must exist already (`list`, `search`, `export` never create one, nor
+/// the folders to it).
+fn open_existing(args: &KnowledgeArgs) -> anyhow::Result<KnowledgeStore> {
+    let path = args.db.clone().unwrap_or_else(store::default_path);
+    if !path.exists() {
+        anyhow::bail!(
+            "there is no knowledge store at {}: explore an app first (`mobileuse explore`), \
+             import one (`mobileuse knowledge import FILE`), or name the store with --db",
+            path.display()
+        );
+    }
     Ok(KnowledgeStore::open(&path)?)
 }
 
@@ -95,7 +110,7 @@ fn print_scored(items: &[ScoredKnowledge], json: bool) -> anyhow::Result<()> {
 pub async fn run(bus: Option<&Bus>, args: KnowledgeArgs) -> anyhow::Result<()> {
     match &args.command {
         KnowledgeCommand::List { app } => {
-            let items = open(&args)?.list(app.as_deref())?;
+            let items = open_existing(&args)?.list(app.as_deref())?;
             print_items(&items, args.json)
         }
         KnowledgeCommand::Search {
@@ -122,7 +137,7 @@ pub async fn run(bus: Option<&Bus>, args: KnowledgeArgs) -> anyhow::Result<()> {
         KnowledgeCommand::Search {
             query, app, limit, ..
         } => {
-            let items = open(&args)?.search(query, app.as_deref(), *limit as usize)?;
+            let items = open_existing(&args)?.search(query, app.as_deref(), *limit as usize)?;
             print_scored(&items, args.json)
         }
         KnowledgeCommand::Import { file } => {
@@ -130,7 +145,9 @@ pub async fn run(bus: Option<&Bus>, args: KnowledgeArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot read {}", file.display()))?;
             let mut store = open(&args)?;
             let source = format!("import:{}", file.display());
-            let added = store.import_json(&text, &source)?;
+            let added = store
+                .import_json(&text, &source)
+                .with_context(|| format!("cannot import {}", file.display()))?;
             let new = added.iter().filter(|a| matches!(a, Added::New(_))).count();
             println!(
                 "imported {} items into {} ({new} new, {} merged into near-duplicates)",
@@ -141,7 +158,7 @@ pub async fn run(bus: Option<&Bus>, args: KnowledgeArgs) -> anyhow::Result<()> {
             Ok(())
         }
         KnowledgeCommand::Export { file } => {
-            let json = open(&args)?.export_json()?;
+            let json = open_existing(&args)?.export_json()?;
             match file {
                 Some(file) => std::fs::write(file, json + "\n")
                     .with_context(|| format!("cannot write {}", file.display()))?,

@@ -340,6 +340,13 @@ async fn exploration_stops_at_its_budgets_and_refuses_destructive_actions() {
 
 /// Runs `mobileuse knowledge --db DB ARGS...` and returns its standard output lines.
 async fn knowledge(db: &Path, args: &[&str]) -> Vec<String> {
+    let (success, lines) = knowledge_exit(db, args).await;
+    assert!(success, "mobileuse knowledge {args:?}: {lines:?}");
+    lines
+}
+
+/// `mobileuse knowledge --db DB ARGS`: whether it succeeded, and what it printed.
+async fn knowledge_exit(db: &Path, args: &[&str]) -> (bool, Vec<String>) {
     let mut all = vec!["knowledge", "--db", db.to_str().unwrap()];
     all.extend_from_slice(args);
     let mut proc = Proc::spawn("mobileuse", &all);
@@ -350,8 +357,7 @@ async fn knowledge(db: &Path, args: &[&str]) -> Vec<String> {
     while let Ok(line) = proc.lines.try_recv() {
         lines.push(line);
     }
-    assert!(status.success(), "mobileuse knowledge {args:?}: {lines:?}");
-    lines
+    (status.success(), lines)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -409,4 +415,32 @@ async fn the_knowledge_command_imports_the_reference_shapes_searches_and_exports
     assert!(!status.success());
     assert_eq!(std::fs::read(&db).unwrap(), before);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn reading_a_store_that_is_not_there_says_so_and_creates_nothing() {
+    let dir = temp_dir("knowledge-missing");
+    let db = dir.join("not/yet/knowledge.sqlite");
+    for command in [&["list"][..], &["search", "set an alarm"], &["export"]] {
+        let (success, lines) = knowledge_exit(&db, command).await;
+        assert!(!success, "{command:?} fails: {lines:?}");
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.contains("there is no knowledge store at")),
+            "{command:?} says why: {lines:?}"
+        );
+        assert!(!dir.join("not").exists(), "{command:?} created no folder");
+    }
+    // A damaged file is named, with the flag of this command.
+    let broken = dir.join("broken.sqlite");
+    std::fs::write(&broken, "not sqlite at all").unwrap();
+    let (success, lines) = knowledge_exit(&broken, &["list"]).await;
+    assert!(!success);
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("is not a knowledge store") && l.contains("--db")),
+        "{lines:?}"
+    );
 }

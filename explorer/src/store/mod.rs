@@ -35,7 +35,8 @@ pub use transfer::{parse_import, ExportFile, ImportEntry};
 pub enum StoreError {
     #[error(
         "{path} is not a knowledge store ({detail}); the file was left as it is. Move it aside \
-         (e.g. `mv {path} {path}.bad`) to start an empty store, or pass another --knowledge-db"
+         (e.g. `mv {path} {path}.bad`) to start an empty store, or name another store file \
+         (`--knowledge-db` of the explorer, `--db` of `mobileuse knowledge`)"
     )]
     Corrupt { path: PathBuf, detail: String },
     #[error(
@@ -50,7 +51,8 @@ pub enum StoreError {
     },
     #[error(
         "{path} holds knowledge store schema {found}, newer than this build's {expected}; \
-         upgrade mobileuse, or pass another --knowledge-db"
+         upgrade mobileuse, or name another store file (`--knowledge-db` of the explorer, `--db` \
+         of `mobileuse knowledge`)"
     )]
     NewerSchema {
         path: PathBuf,
