@@ -22,10 +22,11 @@ pub enum PromptRole {
     Explorer,
     ExplorerSummarizer,
     ExplorerCritic,
+    Answer,
 }
 
 impl PromptRole {
-    pub const ALL: [PromptRole; 8] = [
+    pub const ALL: [PromptRole; 9] = [
         PromptRole::Operator,
         PromptRole::ActionReflector,
         PromptRole::TrajectoryReflector,
@@ -34,6 +35,7 @@ impl PromptRole {
         PromptRole::Explorer,
         PromptRole::ExplorerSummarizer,
         PromptRole::ExplorerCritic,
+        PromptRole::Answer,
     ];
 
     /// The role's name, as in the prompt's `Role:` line and its file name.
@@ -47,6 +49,7 @@ impl PromptRole {
             PromptRole::Explorer => "explorer",
             PromptRole::ExplorerSummarizer => "explorer_summarizer",
             PromptRole::ExplorerCritic => "explorer_critic",
+            PromptRole::Answer => "answer",
         }
     }
 
@@ -61,6 +64,7 @@ impl PromptRole {
             PromptRole::Explorer => include_str!("../prompts/explorer.md"),
             PromptRole::ExplorerSummarizer => include_str!("../prompts/explorer_summarizer.md"),
             PromptRole::ExplorerCritic => include_str!("../prompts/explorer_critic.md"),
+            PromptRole::Answer => include_str!("../prompts/answer.md"),
         }
     }
 

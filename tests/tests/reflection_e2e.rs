@@ -224,6 +224,36 @@ impl Stack {
             .success()
     }
 
+    /// `mobileuse run --json` for `instruction`: whether it exited 0, and the task's result
+    /// from its final `finished` line.
+    async fn run_for_result(&self, instruction: &str) -> (bool, serde_json::Value) {
+        let args = [
+            "--connect",
+            &self.router.endpoint,
+            "run",
+            "--json",
+            "--device",
+            &self.rig.serial,
+            "--max-steps",
+            "20",
+            instruction,
+        ];
+        let mut run = Proc::spawn("mobileuse", &args);
+        let success = within(90, "the task", run.child.wait())
+            .await
+            .unwrap()
+            .success();
+        let mut result = serde_json::Value::Null;
+        while let Ok(line) = run.lines.try_recv() {
+            if let Ok(event) = serde_json::from_str::<serde_json::Value>(&line) {
+                if event["event"]["event"] == "finished" {
+                    result = event["event"]["result"].clone();
+                }
+            }
+        }
+        (success, result)
+    }
+
     /// Every reflection record published on the bus from now on.
     async fn record_reflections(&self) -> Arc<Mutex<Vec<ReflectionRecord>>> {
         let watcher = self.router.client(Role::Cli, "reflection-watcher").await;
@@ -742,4 +772,143 @@ async fn without_a_model_the_services_stay_up_and_say_how_to_configure_one() {
     .await
     .unwrap_err();
     unavailable(error, "progressor");
+}
+
+/// DESIGN.md section 1 / the reference: `answer` ends a question-answering task, and a
+/// question that ends in success without one gets an answer step.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_question_ends_with_its_answer() {
+    const QUESTION: &str = "What is the alarm time set for tomorrow?";
+    let open_clock = || {
+        reply(
+            "Alarms are in the Clock app.",
+            "Open Clock",
+            json!({"action": "open", "text": "Clock"}),
+        )
+    };
+    let answer = reply(
+        "The only enabled alarm is 07:00.",
+        "Answer 07:00",
+        json!({"action": "answer", "text": "07:00"}),
+    );
+    let stack = Stack::start(
+        "qa",
+        script(
+            vec![open_clock(), answer],
+            vec![action_ok()],
+            vec![on_track()],
+            vec![really_done()],
+        ),
+        1,
+    )
+    .await;
+    let (success, result) = stack.run_for_result(QUESTION).await;
+    assert!(success, "the task succeeds: {result}");
+    assert_eq!(result["answer"], "07:00", "{result}");
+    assert_eq!(result["steps"], 2, "the answer ended the task: {result}");
+    assert!(stack.model.requests_for("global_reflector").is_empty());
+    drop(stack);
+
+    // A success with no answer: the answer step writes one from the run.
+    let terminate = reply(
+        "The alarm list shows 07:00 enabled.",
+        "Done",
+        json!({"action": "terminate", "status": "success"}),
+    );
+    let mut script = script(
+        vec![open_clock(), terminate],
+        vec![action_ok()],
+        vec![on_track()],
+        vec![really_done()],
+    )
+    .with_role("answer", vec![ok("Answer: 07:00")]);
+    script.when_exhausted = Exhausted::RepeatLast;
+    let stack = Stack::start("qa-step", script, 1).await;
+    let (success, result) = stack.run_for_result(QUESTION).await;
+    assert!(success, "{result}");
+    assert_eq!(result["answer"], "07:00", "{result}");
+    let asked = stack.model.requests_for("answer");
+    assert_eq!(asked.len(), 1, "one answer step");
+    assert!(asked[0].all_text().contains(QUESTION));
+    assert_eq!(asked[0].image_urls().len(), 1, "with the last screenshot");
+}
+
+/// The reference's cool-down: a tap the model repeats on every step fires the Trajectory
+/// Reflector once (on the 4th step), not on every step after it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_persistent_loop_fires_the_trajectory_reflector_once() {
+    let banner = || {
+        reply(
+            "The banner should lead to Bluetooth.",
+            "Tap the suggestion banner",
+            json!({"action": "click", "coordinate": [540, 350]}),
+        )
+    };
+    let mut operator = vec![reply(
+        "Bluetooth is in Settings.",
+        "Open Settings",
+        json!({"action": "open", "text": "Settings"}),
+    )];
+    operator.extend((0..5).map(|_| banner()));
+    operator.push(reply(
+        "Use the Bluetooth switch.",
+        "Tap the Bluetooth switch",
+        json!({"action": "click", "coordinate": [940, 750]}),
+    ));
+    operator.push(done());
+    let stack = Stack::start(
+        "cooldown",
+        script(
+            operator,
+            vec![action_ok()],
+            vec![on_track()],
+            vec![really_done()],
+        ),
+        1,
+    )
+    .await;
+    let reflections = stack.record_reflections().await;
+    assert!(stack.run(BLUETOOTH_TASK, &[]).await);
+    let reviews = stack.model.requests_for("trajectory_reflector");
+    assert_eq!(reviews.len(), 1, "one review for a loop of five taps");
+    let published = reflections.lock().unwrap().clone();
+    let asked: Vec<u32> = published
+        .iter()
+        .filter(|r| matches!(r.outcome, ReflectionOutcome::Trajectory(_)))
+        .map(|r| r.step)
+        .collect();
+    assert_eq!(asked, vec![3], "on the 4th step (step 3 counted from 0)");
+}
+
+/// Only wrong-page and no-change verdicts reach the operator; an uncertain one, or a reply
+/// the reflector cannot read, never does.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn an_uncertain_verdict_never_reaches_the_next_prompt() {
+    const UNSURE: &str = "UNSURE-MARKER the save leaves no trace";
+    const GARBLED: &str = "GARBLED-MARKER lorem ipsum";
+    let action = vec![
+        action_ok(),
+        action_ok(),
+        ok(&format!("Verdict: uncertain\nError: {UNSURE}")),
+        ok(GARBLED),
+        ok("Verdict: no_change\nError: NOCHANGE-MARKER the tap missed"),
+        action_ok(),
+    ];
+    let stack = Stack::start(
+        "uncertain",
+        script(note_steps(), action, vec![on_track()], vec![really_done()]),
+        1,
+    )
+    .await;
+    assert!(stack.run(NOTE_TASK, &[]).await);
+    let prompts = stack.operator_prompts();
+    for (i, prompt) in prompts.iter().enumerate() {
+        assert!(!prompt.contains("UNSURE-MARKER"), "prompt {i}: {prompt}");
+        assert!(!prompt.contains("GARBLED-MARKER"), "prompt {i}: {prompt}");
+    }
+    assert!(
+        prompts[5].contains("NOCHANGE-MARKER") && prompts[5].contains("may ignore"),
+        "a no-change verdict does reach the next prompt, as advice: {}",
+        prompts[5]
+    );
 }

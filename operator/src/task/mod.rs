@@ -8,6 +8,7 @@
 //! done ([`step`]). [`state`] is what a task knows, rebuilt from the journal on resume;
 //! [`knowledge`] is K_I, retrieved once at the start.
 
+mod answer;
 mod device;
 mod knowledge;
 mod plan;
@@ -132,6 +133,9 @@ async fn drive(shared: &Shared, state: &mut TaskState) -> Result<(TaskOutcome, S
             .instrument(step_span)
             .await?;
         if let Next::Finish(outcome, reason) = next {
+            if outcome == TaskOutcome::Success {
+                answer::write_if_missing(&ctx, state).await;
+            }
             return Ok((outcome, reason));
         }
     }
