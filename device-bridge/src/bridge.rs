@@ -14,6 +14,7 @@ use crate::adb::{AdbClient, AdbState, DeviceEntry};
 use crate::config::BridgeConfig;
 use crate::device::Device;
 use crate::once::OnceTable;
+use crate::once_log::OnceLog;
 use crate::serve;
 
 /// A device being brought up or served.
@@ -40,7 +41,17 @@ pub struct Bridge {
 impl Bridge {
     pub fn new(config: BridgeConfig, bus: Bus) -> Bridge {
         let adb = AdbClient::new(config.adb_server.clone());
-        let once = Arc::new(OnceTable::new(config.remembered_actions));
+        let once = match OnceLog::open(&config.state_dir, config.remembered_actions) {
+            Ok(log) => {
+                info!(path = %log.path().display(), "action ids kept across restarts");
+                OnceTable::with_log(config.remembered_actions, log)
+            }
+            Err(e) => {
+                warn!("{e}; action ids are kept in memory only, so a restart forgets them");
+                OnceTable::new(config.remembered_actions)
+            }
+        };
+        let once = Arc::new(once);
         Bridge {
             config: Arc::new(config),
             bus,

@@ -41,6 +41,11 @@ pub struct BridgeArgs {
     /// How often to retry `adb connect` for missing devices and the adb server itself [default: 2000].
     #[arg(long, env = "MOBILEUSE_RECONNECT_INTERVAL_MS")]
     pub reconnect_interval_ms: Option<u32>,
+    /// Where the bridge keeps the action ids it executed, so a restart never runs one twice
+    /// [default: $XDG_STATE_HOME/mobileuse/device-bridge or
+    /// ~/.local/state/mobileuse/device-bridge]. One bridge per directory.
+    #[arg(long, env = "MOBILEUSE_BRIDGE_STATE_DIR")]
+    pub state_dir: Option<std::path::PathBuf>,
 }
 
 /// The `[device-bridge]` table.
@@ -56,6 +61,7 @@ pub struct BridgeFile {
     pub action_timeout_ms: Option<u32>,
     pub adb_command_timeout_ms: Option<u32>,
     pub reconnect_interval_ms: Option<u32>,
+    pub state_dir: Option<std::path::PathBuf>,
 }
 
 /// The resolved settings.
@@ -73,6 +79,19 @@ pub struct BridgeConfig {
     pub reconnect_interval_ms: u32,
     /// Action ids remembered for exactly-once execution.
     pub remembered_actions: usize,
+    /// Where they are kept across restarts.
+    pub state_dir: std::path::PathBuf,
+}
+
+/// `$XDG_STATE_HOME/mobileuse/device-bridge`, else `~/.local/state/mobileuse/device-bridge`.
+fn default_state_dir() -> std::path::PathBuf {
+    let state = std::env::var_os("XDG_STATE_HOME")
+        .map(std::path::PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME").map(|h| std::path::PathBuf::from(h).join(".local/state"))
+        })
+        .unwrap_or_else(|| std::path::PathBuf::from("."));
+    state.join("mobileuse/device-bridge")
 }
 
 impl Default for BridgeConfig {
@@ -125,6 +144,11 @@ impl BridgeArgs {
                 .or(file.reconnect_interval_ms)
                 .unwrap_or(2_000),
             remembered_actions: 4096,
+            state_dir: self
+                .state_dir
+                .clone()
+                .or(file.state_dir)
+                .unwrap_or_else(default_state_dir),
         }
     }
 }

@@ -26,6 +26,7 @@ pub mod config;
 pub mod device;
 pub mod keycodes;
 pub mod once;
+pub mod once_log;
 pub mod serve;
 pub mod text;
 

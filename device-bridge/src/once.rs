@@ -6,8 +6,8 @@
 //! role and instance) is refused at once, without the first outcome: an id seen in a
 //! published step record cannot be replayed by someone else, nor its result read back.
 //!
-//! The table outlives device reconnects (it belongs to the bridge, not to a device) and keeps
-//! at most `capacity` ids. When it is full, the oldest id of the sender that holds the most
+//! The table outlives device reconnects (it belongs to the bridge, not to a device) and, with
+//! a [`OnceLog`], the bridge's own restart; it keeps at most `capacity` ids. When it is full, the oldest id of the sender that holds the most
 //! is forgotten, so a sender that floods the bridge with ids pushes out its own, not the
 //! operator's.
 
@@ -15,8 +15,11 @@ use std::collections::{HashMap, VecDeque};
 use std::future::Future;
 use std::sync::{Arc, Mutex, PoisonError};
 
-use mobileuse_protocol::{ActionId, ActionOutcome, Sender};
+use mobileuse_protocol::{ActionId, ActionOutcome, ActionStatus, Sender};
 use tokio::sync::OnceCell;
+use tracing::error;
+
+use crate::once_log::OnceLog;
 
 /// An action id that another sender used first.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -34,6 +37,8 @@ pub struct IdTaken {
 pub struct OnceTable {
     capacity: usize,
     inner: Mutex<Inner>,
+    /// Where the table is kept across restarts (`None`: in memory only).
+    log: Option<Arc<OnceLog>>,
 }
 
 #[derive(Debug)]
@@ -76,9 +81,26 @@ impl OnceTable {
         OnceTable {
             capacity: capacity.max(1),
             inner: Mutex::new(Inner::default()),
+            log: None,
         }
     }
 
+    /// A table kept in `log` too, starting with what `log` remembers from before a restart.
+    pub fn with_log(capacity: usize, log: OnceLog) -> OnceTable {
+        let mut table = OnceTable::new(capacity);
+        {
+            let mut inner = table.inner.lock().unwrap_or_else(PoisonError::into_inner);
+            for (id, remembered) in log.remembered() {
+                let cell = Arc::new(OnceCell::new_with(Some(remembered.answer(&id))));
+                table.insert(&mut inner, &id, &remembered.owner, cell);
+            }
+        }
+        table.log = Some(Arc::new(log));
+        table
+    }
+
+    /// The slot of `id`, made if it is new; an id another sender used first is refused.
+    /// One lock over the lookup and the insert, so concurrent duplicates share one slot.
     fn cell(
         &self,
         id: &ActionId,
@@ -96,11 +118,22 @@ impl OnceTable {
             };
         }
         let cell = Arc::new(OnceCell::new());
+        self.insert(&mut inner, id, sender, cell.clone());
+        Ok(cell)
+    }
+
+    fn insert(
+        &self,
+        inner: &mut Inner,
+        id: &ActionId,
+        sender: &Sender,
+        cell: Arc<OnceCell<ActionOutcome>>,
+    ) {
         inner.slots.insert(
             id.clone(),
             Slot {
                 owner: sender.clone(),
-                cell: cell.clone(),
+                cell,
             },
         );
         inner
@@ -111,7 +144,47 @@ impl OnceTable {
         while inner.slots.len() > self.capacity {
             inner.evict_one(sender);
         }
-        Ok(cell)
+    }
+
+    /// Runs `execute` with the table's log around it: `begun` on disk before, `done` after.
+    /// An action that cannot be recorded is not executed.
+    async fn logged<F, Fut>(&self, id: &ActionId, sender: &Sender, execute: F) -> ActionOutcome
+    where
+        F: FnOnce() -> Fut,
+        Fut: Future<Output = ActionOutcome>,
+    {
+        let Some(log) = self.log.clone() else {
+            return execute().await;
+        };
+        let (begun_id, owner) = (id.clone(), sender.clone());
+        let begun = {
+            let log = log.clone();
+            tokio::task::spawn_blocking(move || log.begun(&begun_id, &owner)).await
+        };
+        if let Err(e) = begun
+            .map_err(|e| e.to_string())
+            .and_then(|r| r.map_err(|e| e.to_string()))
+        {
+            error!("cannot record action {id}: {e}");
+            return ActionOutcome {
+                action_id: id.clone(),
+                status: ActionStatus::Failed {
+                    error: format!("{e}; the action was not executed"),
+                },
+                frame_after: None,
+                duplicate: false,
+                execute_ms: 0,
+                settle_ms: 0,
+            };
+        }
+        let outcome = execute().await;
+        let (done_id, recorded) = (id.clone(), outcome.clone());
+        match tokio::task::spawn_blocking(move || log.done(&done_id, &recorded)).await {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => error!("cannot record the outcome of action {id}: {e}"),
+            Err(e) => error!("cannot record the outcome of action {id}: {e}"),
+        }
+        outcome
     }
 
     /// Runs `execute` unless `id` ran (or is running) already for `sender`; then returns the
@@ -131,7 +204,7 @@ impl OnceTable {
         let outcome = cell
             .get_or_init(|| {
                 ran = true;
-                execute()
+                self.logged(id, sender, execute)
             })
             .await;
         let mut outcome = outcome.clone();
@@ -199,6 +272,42 @@ mod tests {
         }
         assert_eq!(runs.load(Ordering::SeqCst), 1);
         assert_eq!(duplicates, 4);
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn a_restarted_table_runs_nothing_twice() {
+        let dir = std::env::temp_dir().join(format!("mu-once-table-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let id = ActionId::new("t.s4.abc").unwrap();
+        let runs = Arc::new(AtomicU32::new(0));
+        async fn run(table: &OnceTable, id: &ActionId, runs: &AtomicU32) -> ActionOutcome {
+            table
+                .run(id, &operator(), || async {
+                    runs.fetch_add(1, Ordering::SeqCst);
+                    outcome(id)
+                })
+                .await
+                .unwrap()
+        }
+        let first = OnceTable::with_log(8, OnceLog::open(&dir, 8).unwrap());
+        assert!(!run(&first, &id, &runs).await.duplicate);
+        drop(first);
+        // The bridge restarts: the same id from the same sender gets the first outcome.
+        let again = OnceTable::with_log(8, OnceLog::open(&dir, 8).unwrap());
+        let o = run(&again, &id, &runs).await;
+        assert!(o.duplicate && o.execute_ms == 1, "{o:?}");
+        assert_eq!(
+            runs.load(Ordering::SeqCst),
+            1,
+            "executed once across the restart"
+        );
+        // ...and another sender is still refused.
+        let other = sender(Role::Cli, "intruder");
+        assert!(again
+            .run(&id, &other, || async { outcome(&id) })
+            .await
+            .is_err());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[tokio::test]

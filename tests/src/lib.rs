@@ -358,6 +358,11 @@ impl PhoneRig {
         let serial = format!("127.0.0.1:{}", free_port());
         let mut phone = Proc::spawn("simphone", &["--listen", &serial]);
         phone.wait_for_line("listening", 20).await;
+        let state = std::env::temp_dir().join(format!(
+            "mu-bridge-state-{}-{}",
+            std::process::id(),
+            serial.replace([':', '.'], "-")
+        ));
         let bridge = Proc::spawn(
             "mobileuse-device-bridge",
             &[
@@ -367,6 +372,8 @@ impl PhoneRig {
                 &adb.address(),
                 "--adb-connect",
                 &serial,
+                "--state-dir",
+                state.to_str().unwrap_or("."),
             ],
         );
         wait_for_device(&router.bus, &serial).await;

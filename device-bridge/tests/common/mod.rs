@@ -154,6 +154,12 @@ impl Rig {
             adb_connect: phones.iter().map(|p| p.serial()).collect(),
             devices: phones.iter().map(|p| p.serial()).collect(),
             reconnect_interval_ms: 300,
+            // Each rig remembers its own action ids (not the developer's bridge's).
+            state_dir: std::env::temp_dir().join(format!(
+                "mu-bridge-state-{root}-{}-{}",
+                std::process::id(),
+                adb.address().replace([':', '.'], "-")
+            )),
             ..BridgeConfig::default()
         };
         tweak(&mut config);
