@@ -350,6 +350,34 @@ pub struct PhoneRig {
     pub bridge: Proc,
 }
 
+/// A device bridge for `serial` with a state directory of its own (the same one on a
+/// restart, so its action ids survive it).
+fn spawn_bridge(router: &Router, adb: &AdbServer, serial: &str) -> Proc {
+    let state = std::env::temp_dir().join(format!(
+        "mu-bridge-state-{}-{}",
+        std::process::id(),
+        serial.replace([':', '.'], "-")
+    ));
+    Proc::spawn(
+        "mobileuse-device-bridge",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--adb-server",
+            &adb.address(),
+            "--adb-connect",
+            serial,
+            "--state-dir",
+            state.to_str().unwrap_or("."),
+        ],
+    )
+}
+
+/// SIGKILL for a child process.
+fn process_kill(pid: u32) -> bool {
+    mobileuse_runtime::process::kill(pid)
+}
+
 impl PhoneRig {
     /// Starts simphone, the adb server and a bridge connected to `router`, and waits until
     /// the bridge publishes the phone.
@@ -358,24 +386,7 @@ impl PhoneRig {
         let serial = format!("127.0.0.1:{}", free_port());
         let mut phone = Proc::spawn("simphone", &["--listen", &serial]);
         phone.wait_for_line("listening", 20).await;
-        let state = std::env::temp_dir().join(format!(
-            "mu-bridge-state-{}-{}",
-            std::process::id(),
-            serial.replace([':', '.'], "-")
-        ));
-        let bridge = Proc::spawn(
-            "mobileuse-device-bridge",
-            &[
-                "--connect",
-                &router.endpoint,
-                "--adb-server",
-                &adb.address(),
-                "--adb-connect",
-                &serial,
-                "--state-dir",
-                state.to_str().unwrap_or("."),
-            ],
-        );
+        let bridge = spawn_bridge(router, &adb, &serial);
         wait_for_device(&router.bus, &serial).await;
         PhoneRig {
             adb,
@@ -383,6 +394,15 @@ impl PhoneRig {
             phone,
             bridge,
         }
+    }
+
+    /// SIGKILLs the device bridge and starts it again with the same flags and state
+    /// directory, then waits until it serves the phone again.
+    pub async fn restart_bridge(&mut self, router: &Router) {
+        let _ = crate::process_kill(self.bridge.pid());
+        let _ = within(10, "the bridge dies", self.bridge.child.wait()).await;
+        self.bridge = spawn_bridge(router, &self.adb, &self.serial);
+        wait_for_device(&router.bus, &self.serial).await;
     }
 
     /// The phone's app state (`simctl state`).

@@ -171,3 +171,69 @@ async fn an_operator_killed_mid_action_resumes_without_acting_twice() {
     assert_eq!(notes[0]["body"], "milk and eggs");
     let _ = std::fs::remove_dir_all(&journal);
 }
+
+/// Exactly-once across a bridge restart: the operator dies while its typing action is in
+/// flight, the bridge dies right after executing it; both come back, the operator re-sends
+/// the journaled action id, and the restarted bridge answers from its record instead of
+/// typing again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_bridge_and_an_operator_killed_mid_action_still_type_the_title_once() {
+    let router = Router::start().await;
+    let mut rig = PhoneRig::start(&router).await;
+    let model = ScriptedModel::start(Script::for_role("operator", note_steps()))
+        .await
+        .unwrap();
+    let journal = journal_dir("bridge-restart");
+    let mut first = operator(&router, &model, &journal);
+    router.wait_for_role(Role::Operator).await;
+    let watcher = router.client(Role::Cli, "watcher").await;
+    let events = watcher
+        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
+        .await
+        .unwrap();
+    let mut run = run_task(&router, &rig.serial);
+    within(120, "step 4 starts", async {
+        loop {
+            let (_, event) = events.recv().await.expect("events");
+            if matches!(
+                event.unwrap().body.event,
+                TaskEventKind::StepStarted { step: 4 }
+            ) {
+                break;
+            }
+        }
+    })
+    .await;
+    rig.adb.shell(&rig.serial, "simctl fault delay 1500").await;
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    assert!(
+        mobileuse_runtime::process::kill(first.pid()),
+        "SIGKILL the operator"
+    );
+    let _ = within(10, "the operator dies", first.child.wait()).await;
+    // The bridge finishes the typing it was doing, records it, and is killed.
+    within(60, "the bridge executes the typing", async {
+        while !rig.bridge.wait_for_line("executed", 60).await.contains("\"type\"") {}
+    })
+    .await;
+    rig.adb.shell(&rig.serial, "simctl fault clear").await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    rig.restart_bridge(&router).await;
+
+    let mut second = operator(&router, &model, &journal);
+    run.wait_for_line("resuming from step 4", 60).await;
+    second
+        .wait_for_line("the bridge had executed this action already", 60)
+        .await;
+    let status = within(180, "the resumed task", run.child.wait())
+        .await
+        .unwrap();
+    assert!(status.success(), "the task finishes after both restarts");
+    let notes = groceries_notes(&rig.state().await);
+    assert_eq!(notes.len(), 1, "one note: {notes:?}");
+    assert_eq!(
+        notes[0]["title"], "Groceries",
+        "the title was typed exactly once across the bridge's restart"
+    );
+    let _ = std::fs::remove_dir_all(&journal);
+}
