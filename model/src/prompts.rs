@@ -227,20 +227,7 @@ mod tests {
     #[test]
     fn operator_prompt_lists_every_action_and_the_format() {
         let t = PromptRole::Operator.template();
-        for action in [
-            "click",
-            "long_press",
-            "swipe",
-            "type",
-            "clear_text",
-            "key",
-            "system_button",
-            "open",
-            "wait",
-            "take_note",
-            "answer",
-            "terminate",
-        ] {
+        for action in crate::tools::ACTIONS {
             assert!(
                 t.contains(&format!("`{action}`")),
                 "operator prompt lacks {action}"

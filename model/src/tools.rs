@@ -116,12 +116,4 @@ mod tests {
         assert_eq!(system_prompt(&contract(ModelFamily::Pixels)), None);
         assert_eq!(system_prompt(&contract(ModelFamily::Normalized1000)), None);
     }
-
-    #[test]
-    fn the_schema_offers_what_the_operator_prompt_lists() {
-        let prompt = crate::prompts::PromptRole::Operator.template();
-        for action in ACTIONS {
-            assert!(prompt.contains(&format!("`{action}`")), "{action}");
-        }
-    }
 }
