@@ -213,7 +213,12 @@ async fn a_bridge_and_an_operator_killed_mid_action_still_type_the_title_once() 
     let _ = within(10, "the operator dies", first.child.wait()).await;
     // The bridge finishes the typing it was doing, records it, and is killed.
     within(60, "the bridge executes the typing", async {
-        while !rig.bridge.wait_for_line("executed", 60).await.contains("\"type\"") {}
+        while !rig
+            .bridge
+            .wait_for_line("executed", 60)
+            .await
+            .contains("\"type\"")
+        {}
     })
     .await;
     rig.adb.shell(&rig.serial, "simctl fault clear").await;

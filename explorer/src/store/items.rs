@@ -30,11 +30,11 @@ impl Added {
 }
 
 /// The normalized token set of a text, for duplicate detection.
-fn token_set(text: &str) -> BTreeSet<String> {
+pub(super) fn token_set(text: &str) -> BTreeSet<String> {
     apps::tokens(text).into_iter().collect()
 }
 
-fn jaccard(a: &BTreeSet<String>, b: &BTreeSet<String>) -> f64 {
+pub(super) fn jaccard(a: &BTreeSet<String>, b: &BTreeSet<String>) -> f64 {
     if a.is_empty() && b.is_empty() {
         return 1.0;
     }
@@ -51,16 +51,18 @@ impl KnowledgeStore {
         text: &str,
         source_run: Option<&str>,
     ) -> Result<Added, StoreError> {
-        self.add_at(app, text, source_run, now_ms())
+        self.add_at(app, text, source_run, now_ms(), None)
     }
 
-    /// [`KnowledgeStore::add`] with the item's time given (an import keeps its own).
+    /// [`KnowledgeStore::add`] with the item's time given (an import keeps its own) and,
+    /// for a per-instruction tip, the instruction it was written for.
     pub(super) fn add_at(
         &mut self,
         app: &str,
         text: &str,
         source_run: Option<&str>,
         created_at_ms: u64,
+        instruction: Option<&str>,
     ) -> Result<Added, StoreError> {
         let app = apps::canonical_app(app);
         let text = text.trim();
@@ -72,13 +74,14 @@ impl KnowledgeStore {
         {
             self.conn
                 .execute(
-                    "UPDATE items SET seen = seen + 1 WHERE knowledge_id = ?1",
-                    params![existing.knowledge_id.as_str()],
+                    "UPDATE items SET seen = seen + 1, instruction = coalesce(instruction, ?2)
+                     WHERE knowledge_id = ?1",
+                    params![existing.knowledge_id.as_str(), instruction],
                 )
                 .map_err(|e| self.sql(e))?;
             return Ok(Added::Merged(existing));
         }
-        let knowledge_id = self.insert(&app, text, source_run, created_at_ms)?;
+        let knowledge_id = self.insert(&app, text, source_run, created_at_ms, instruction)?;
         Ok(Added::New(KnowledgeItem {
             knowledge_id,
             app,
@@ -95,6 +98,7 @@ impl KnowledgeStore {
         text: &str,
         source_run: Option<&str>,
         created_at_ms: u64,
+        instruction: Option<&str>,
     ) -> Result<KnowledgeId, StoreError> {
         let path = &self.path;
         let sql = |source| sql_error(path, source);
@@ -107,15 +111,16 @@ impl KnowledgeStore {
         let knowledge_id =
             KnowledgeId::new(format!("kn-{next}")).map_err(|e| StoreError::Json(e.to_string()))?;
         tx.execute(
-            "INSERT INTO items (id, knowledge_id, app, text, source_run, created_at_ms)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            "INSERT INTO items (id, knowledge_id, app, text, source_run, created_at_ms, instruction)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
             params![
                 next,
                 knowledge_id.as_str(),
                 app,
                 text,
                 source_run,
-                created_at_ms as i64
+                created_at_ms as i64,
+                instruction
             ],
         )
         .map_err(sql)?;
@@ -144,6 +149,37 @@ impl KnowledgeStore {
             source_run: row.get("source_run")?,
             created_at_ms: created.max(0) as u64,
         })
+    }
+
+    /// Every item with the instruction of a per-instruction tip, oldest first.
+    pub(super) fn list_with_instructions(&self) -> Result<Vec<super::ExportItem>, StoreError> {
+        let mut stmt = self
+            .conn
+            .prepare("SELECT * FROM items ORDER BY id")
+            .map_err(|e| self.sql(e))?;
+        let rows = stmt
+            .query_map([], |row| {
+                Ok(super::ExportItem {
+                    item: Self::item_of_row(row)?,
+                    instruction: row.get("instruction")?,
+                })
+            })
+            .map_err(|e| self.sql(e))?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(|e| self.sql(e))
+    }
+
+    /// The per-instruction tips, with their instruction.
+    pub(super) fn tips(&self) -> Result<Vec<(String, KnowledgeItem)>, StoreError> {
+        let mut stmt = self
+            .conn
+            .prepare("SELECT * FROM items WHERE instruction IS NOT NULL ORDER BY id")
+            .map_err(|e| self.sql(e))?;
+        let rows = stmt
+            .query_map([], |row| {
+                Ok((row.get("instruction")?, Self::item_of_row(row)?))
+            })
+            .map_err(|e| self.sql(e))?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(|e| self.sql(e))
     }
 
     fn select(

@@ -29,7 +29,7 @@ use rusqlite::Connection;
 pub use items::{Added, DUPLICATE_JACCARD};
 pub use schema::SCHEMA_VERSION;
 pub use search::MAX_MATCH_WORDS;
-pub use transfer::{parse_import, ExportFile, ImportEntry};
+pub use transfer::{parse_import, ExportFile, ExportItem, ImportEntry};
 
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {

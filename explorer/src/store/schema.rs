@@ -8,7 +8,7 @@ use rusqlite::{Connection, OpenFlags};
 use super::{sql_error, KnowledgeStore, StoreError};
 
 /// The schema this build reads and writes.
-pub const SCHEMA_VERSION: i64 = 2;
+pub const SCHEMA_VERSION: i64 = 3;
 
 const SCHEMA: &str = "
 CREATE TABLE items (
@@ -18,7 +18,8 @@ CREATE TABLE items (
     text TEXT NOT NULL,
     source_run TEXT,
     created_at_ms INTEGER NOT NULL,
-    seen INTEGER NOT NULL DEFAULT 1
+    seen INTEGER NOT NULL DEFAULT 1,
+    instruction TEXT
 );
 CREATE INDEX items_app ON items(app);
 CREATE VIRTUAL TABLE items_fts USING fts5(text, app, tokenize = 'porter unicode61');
@@ -81,6 +82,15 @@ impl KnowledgeStore {
                 self.conn
                     .execute_batch(&format!(
                         "BEGIN; {SCHEMA} PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"
+                    ))
+                    .map_err(|source| self.sql(source))?;
+            }
+            // Schema 2 lacked the instruction a per-instruction tip was imported for.
+            2 => {
+                self.conn
+                    .execute_batch(&format!(
+                        "BEGIN; ALTER TABLE items ADD COLUMN instruction TEXT; \
+                         PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"
                     ))
                     .map_err(|source| self.sql(source))?;
             }

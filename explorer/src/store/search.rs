@@ -16,6 +16,18 @@ const STOPWORDS: &[&str] = &[
     "called", "named", "new", "set", "make", "open", "app", "all", "into", "up",
 ];
 
+/// How alike (Jaccard over meaningful words) an instruction must be to a tip's own
+/// instruction for the tip to be retrieved for it.
+pub const TIP_LIKENESS: f64 = 0.3;
+
+/// The words of `text` that say something (no stop words).
+fn meaningful(text: &str) -> std::collections::BTreeSet<String> {
+    super::items::token_set(text)
+        .into_iter()
+        .filter(|t| !STOPWORDS.contains(&t.as_str()))
+        .collect()
+}
+
 /// The most distinct words a search matches on. An instruction is a sentence or two; a
 /// longer text adds little to the ranking, and each word costs FTS5 a term lookup.
 pub const MAX_MATCH_WORDS: usize = 64;
@@ -38,7 +50,9 @@ pub(super) fn match_expression(text: &str) -> Option<String> {
 impl KnowledgeStore {
     /// The items most relevant to `instruction`, best first, at most `limit`.
     ///
-    /// Ranking: items of the app given in `app` or named or implied by the instruction come
+    /// Ranking: per-instruction tips whose instruction is like this one come first (most
+    /// alike first; their score is that likeness, 1 for the same words), as the reference
+    /// retrieves its tips by instruction; then items of the app given in `app` or named or implied by the instruction come
     /// first (the first-named app before the others; with none named, the app whose items
     /// match best), then by bm25 relevance (the score is
     /// bm25 negated, so higher is better). Items of that app that match no word still
@@ -70,8 +84,31 @@ impl KnowledgeStore {
             }
         }
         sort_by_app_then_score(&mut scored, &wanted);
-        scored.truncate(limit);
-        Ok(scored)
+        let mut tips = self.tips_like(instruction)?;
+        scored.retain(|s| {
+            !tips
+                .iter()
+                .any(|t| t.item.knowledge_id == s.item.knowledge_id)
+        });
+        tips.extend(scored);
+        tips.truncate(limit);
+        Ok(tips)
+    }
+
+    /// The per-instruction tips whose instruction shares at least [`TIP_LIKENESS`] of its
+    /// meaningful words with `instruction` (Jaccard), most alike first.
+    fn tips_like(&self, instruction: &str) -> Result<Vec<ScoredKnowledge>, StoreError> {
+        let words = meaningful(instruction);
+        let mut like: Vec<ScoredKnowledge> = self
+            .tips()?
+            .into_iter()
+            .filter_map(|(tip_for, item)| {
+                let score = super::items::jaccard(&meaningful(&tip_for), &words);
+                (score >= TIP_LIKENESS).then_some(ScoredKnowledge { item, score })
+            })
+            .collect();
+        like.sort_by(|a, b| b.score.total_cmp(&a.score));
+        Ok(like)
     }
 
     /// The app given, then the apps the instruction names or implies, each once.

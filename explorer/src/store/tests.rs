@@ -190,3 +190,80 @@ fn the_reference_shapes_import() {
     other.import_json(&json, "import").unwrap();
     assert_eq!(other.list(None).unwrap(), store.list(None).unwrap());
 }
+
+#[test]
+fn per_instruction_tips_keep_their_instruction_and_come_first_for_a_similar_one() {
+    // The reference keys its tips by instruction and retrieves them for similar ones.
+    let path = temp_path("tips");
+    let mut store = KnowledgeStore::open(&path).unwrap();
+    store
+        .add(
+            "Notes",
+            "The note list has a search field at the top.",
+            None,
+        )
+        .unwrap();
+    let tips = r#"{"Create a note titled Shopping with bread and butter":
+        ["Tap the title field before typing the title.", "Save with the check mark."]}"#;
+    store.import_json(tips, "test").unwrap();
+    let found = store
+        .search("Create a note titled Groceries with milk and eggs", None, 5)
+        .unwrap();
+    assert_eq!(
+        found[0].item.text,
+        "Tap the title field before typing the title."
+    );
+    assert_eq!(found[1].item.text, "Save with the check mark.");
+    assert!(found[0].score >= search::TIP_LIKENESS);
+    let unrelated = store
+        .search("Turn on Bluetooth in Settings", None, 5)
+        .unwrap();
+    assert!(unrelated
+        .iter()
+        .all(|s| !s.item.text.contains("title field")));
+    // The instruction survives export and import.
+    let export = store.export_json().unwrap();
+    assert!(export.contains("Create a note titled Shopping"), "{export}");
+    let copy_path = temp_path("tips-copy");
+    let mut copy = KnowledgeStore::open(&copy_path).unwrap();
+    copy.import_json(&export, "copy").unwrap();
+    let again = copy
+        .search("Create a note titled Groceries with milk and eggs", None, 1)
+        .unwrap();
+    assert_eq!(
+        again[0].item.text,
+        "Tap the title field before typing the title."
+    );
+}
+
+#[test]
+fn a_schema_2_store_gains_the_instruction_column() {
+    let path = temp_path("schema2");
+    {
+        let conn = Connection::open(&path).unwrap();
+        conn.execute_batch(
+            "CREATE TABLE items (id INTEGER PRIMARY KEY, knowledge_id TEXT NOT NULL UNIQUE,
+                app TEXT NOT NULL, text TEXT NOT NULL, source_run TEXT,
+                created_at_ms INTEGER NOT NULL, seen INTEGER NOT NULL DEFAULT 1);
+             CREATE INDEX items_app ON items(app);
+             CREATE VIRTUAL TABLE items_fts USING fts5(text, app, tokenize = 'porter unicode61');
+             INSERT INTO items VALUES (1, 'kn-1', 'Clock', 'Alarms are on the Alarm tab.', NULL, 1, 1);
+             INSERT INTO items_fts (rowid, text, app) VALUES (1, 'Alarms are on the Alarm tab.', 'Clock');
+             PRAGMA user_version = 2;",
+        )
+        .unwrap();
+    }
+    let mut store = KnowledgeStore::open(&path).unwrap();
+    assert_eq!(store.list(None).unwrap().len(), 1, "nothing lost");
+    store
+        .import_json(
+            r#"{"Set an alarm for seven in the morning": ["Use the + button."]}"#,
+            "t",
+        )
+        .unwrap();
+    let version: i64 = Connection::open(&path)
+        .unwrap()
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(version, SCHEMA_VERSION);
+}

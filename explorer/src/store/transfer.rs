@@ -19,10 +19,11 @@ impl KnowledgeStore {
                 .source_run
                 .clone()
                 .unwrap_or_else(|| source.to_owned());
-            let result = match entry.created_at_ms {
-                Some(at) => self.add_at(&entry.app, &entry.text, Some(&run), at)?,
-                None => self.add(&entry.app, &entry.text, Some(&run))?,
-            };
+            let at = entry
+                .created_at_ms
+                .unwrap_or_else(mobileuse_protocol::codec::now_ms);
+            let instruction = entry.instruction.as_deref();
+            let result = self.add_at(&entry.app, &entry.text, Some(&run), at, instruction)?;
             added.push(result);
         }
         Ok(added)
@@ -32,17 +33,27 @@ impl KnowledgeStore {
     pub fn export_json(&self) -> Result<String, StoreError> {
         let export = ExportFile {
             schema: SCHEMA_VERSION,
-            items: self.list(None)?,
+            items: self.list_with_instructions()?,
         };
         serde_json::to_string_pretty(&export).map_err(|e| StoreError::Json(e.to_string()))
     }
 }
 
-/// Our own export: every item with its id, app, text, run and time.
+/// Our own export: every item with its id, app, text, run and time, and the instruction of
+/// a per-instruction tip.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ExportFile {
     pub schema: i64,
-    pub items: Vec<KnowledgeItem>,
+    pub items: Vec<ExportItem>,
+}
+
+/// One exported item.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ExportItem {
+    #[serde(flatten)]
+    pub item: KnowledgeItem,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instruction: Option<String>,
 }
 
 /// One item to import.
@@ -52,6 +63,9 @@ pub struct ImportEntry {
     pub text: String,
     pub source_run: Option<String>,
     pub created_at_ms: Option<u64>,
+    /// For a per-instruction tip, the instruction it was written for (retrieved for
+    /// similar instructions).
+    pub instruction: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -62,6 +76,8 @@ struct LooseItem {
     source_run: Option<String>,
     #[serde(default)]
     created_at_ms: Option<u64>,
+    #[serde(default)]
+    instruction: Option<String>,
 }
 
 /// Reads the accepted import shapes:
@@ -70,7 +86,8 @@ struct LooseItem {
 ///   knowledge; a list of texts is accepted too);
 /// - `{"instruction": ["tip", ...]}` (the reference implementation's per-instruction tips):
 ///   a key that names no app is an instruction, and its tips go to the app it implies, or
-///   to `General` when it implies none.
+///   to `General` when it implies none, keeping the instruction so that retrieval finds
+///   them for similar instructions.
 pub fn parse_import(json: &str) -> Result<Vec<ImportEntry>, StoreError> {
     let value: Value = serde_json::from_str(json).map_err(|e| StoreError::Json(e.to_string()))?;
     match value {
@@ -97,6 +114,7 @@ fn item_list(value: Value) -> Result<Vec<ImportEntry>, StoreError> {
             text: i.text,
             source_run: i.source_run,
             created_at_ms: i.created_at_ms,
+            instruction: i.instruction,
         })
         .collect())
 }
@@ -106,14 +124,16 @@ fn reference_shapes(map: Map<String, Value>) -> Result<Vec<ImportEntry>, StoreEr
     let mut out = Vec::new();
     for (key, value) in map {
         let texts = texts_of(&key, value)?;
-        let app = if apps::tokens(&key).len() <= 3 {
-            apps::canonical_app(&key)
-        } else {
+        let is_instruction = apps::tokens(&key).len() > 3;
+        let app = if is_instruction {
             apps::apps_in(&key, &[])
                 .into_iter()
                 .next()
                 .unwrap_or_else(|| "General".to_owned())
+        } else {
+            apps::canonical_app(&key)
         };
+        let instruction = is_instruction.then(|| key.trim().to_owned());
         for text in texts {
             // A reference app-knowledge text may hold several facts, one per line.
             for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
@@ -124,6 +144,7 @@ fn reference_shapes(map: Map<String, Value>) -> Result<Vec<ImportEntry>, StoreEr
                         text: line.to_owned(),
                         source_run: None,
                         created_at_ms: None,
+                        instruction: instruction.clone(),
                     });
                 }
             }
