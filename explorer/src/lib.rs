@@ -17,6 +17,7 @@
 pub mod apps;
 pub mod explore;
 pub mod safety;
+pub mod select;
 pub mod store;
 
 use std::path::PathBuf;
@@ -50,6 +51,11 @@ pub struct ExplorerArgs {
     /// Ask the critic after every this many steps, 0 for never [default: 3].
     #[arg(long)]
     pub critic_every: Option<u32>,
+    /// How retrieval picks a task's knowledge: `search` (the store's ranking) or `model`
+    /// (the reference's optional step: the model picks the app and the items from the
+    /// store's best 20) [default: search].
+    #[arg(long, env = "MOBILEUSE_KNOWLEDGE_SELECT", value_enum)]
+    pub knowledge_select: Option<select::KnowledgeSelect>,
 }
 
 /// The `[explorer]` table.
@@ -62,6 +68,7 @@ pub struct ExplorerFile {
     pub critic_every: Option<u32>,
     pub critic_frames: Option<usize>,
     pub max_reasks: Option<u32>,
+    pub knowledge_select: Option<select::KnowledgeSelect>,
 }
 
 /// The explorer's resolved settings.
@@ -73,6 +80,7 @@ pub struct ExplorerConfig {
     pub knowledge_db: PathBuf,
     pub explore_temperature: f32,
     pub settings: ExploreSettings,
+    pub knowledge_select: select::KnowledgeSelect,
 }
 
 impl ExplorerArgs {
@@ -88,8 +96,20 @@ impl ExplorerArgs {
                  (and at most 2), so that runs try different things"
             );
         }
+        let model = self.model.resolve(file.model);
+        let knowledge_select = self
+            .knowledge_select
+            .or(file.knowledge_select)
+            .unwrap_or_default();
+        if knowledge_select == select::KnowledgeSelect::Model && model.is_none() {
+            anyhow::bail!(
+                "--knowledge-select model needs a model: give the explorer one (--model-url and \
+                 --model, or [explorer.model]), or use --knowledge-select search"
+            );
+        }
         Ok(ExplorerConfig {
-            model: self.model.resolve(file.model),
+            model,
+            knowledge_select,
             knowledge_db: self
                 .knowledge_db
                 .clone()
@@ -125,10 +145,14 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     let query_key = bus.keys().knowledge_query();
     let knowledge_service = {
         let store = store.clone();
+        let selector = match config.knowledge_select {
+            select::KnowledgeSelect::Model => models.clone(),
+            select::KnowledgeSelect::Search => None,
+        };
         knowledge_bus
             .serve(&query_key, move |request: Envelope<KnowledgeQuery>| {
-                let store = store.clone();
-                async move { answer(store, request.body).await }
+                let (store, selector) = (store.clone(), selector.clone());
+                async move { answer(store, selector, request.body).await }
             })
             .await?
     };
@@ -194,20 +218,33 @@ fn open_models(config: &ExplorerConfig) -> anyhow::Result<Option<Arc<Models>>> {
     })))
 }
 
+/// `knowledge/query`: the store's ranking, and with a `selector` (`--knowledge-select
+/// model`) the model's pick among the store's best candidates.
 async fn answer(
     store: Arc<Mutex<KnowledgeStore>>,
+    selector: Option<Arc<Models>>,
     query: KnowledgeQuery,
 ) -> Result<KnowledgeReply, ServiceError> {
     let limit = query.limit.clamp(1, 100) as usize;
-    tokio::task::spawn_blocking(move || {
+    let candidates = if selector.is_some() {
+        limit.max(select::CANDIDATES)
+    } else {
+        limit
+    };
+    let instruction = query.instruction.clone();
+    let items = tokio::task::spawn_blocking(move || {
         let store = store
             .lock()
             .map_err(|_| ServiceError::new(ErrorCode::Internal, "knowledge store lock poisoned"))?;
         store
-            .search(&query.instruction, query.app.as_deref(), limit)
-            .map(|items| KnowledgeReply { items })
+            .search(&query.instruction, query.app.as_deref(), candidates)
             .map_err(|e| ServiceError::new(ErrorCode::Internal, e.to_string()))
     })
     .await
-    .map_err(|e| ServiceError::new(ErrorCode::Internal, e.to_string()))?
+    .map_err(|e| ServiceError::new(ErrorCode::Internal, e.to_string()))??;
+    let items = match selector {
+        Some(models) => select::pick(&models.reviewer, &instruction, items, limit).await,
+        None => items,
+    };
+    Ok(KnowledgeReply { items })
 }

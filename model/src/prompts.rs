@@ -23,10 +23,11 @@ pub enum PromptRole {
     ExplorerSummarizer,
     ExplorerCritic,
     Answer,
+    KnowledgeSelect,
 }
 
 impl PromptRole {
-    pub const ALL: [PromptRole; 9] = [
+    pub const ALL: [PromptRole; 10] = [
         PromptRole::Operator,
         PromptRole::ActionReflector,
         PromptRole::TrajectoryReflector,
@@ -36,6 +37,7 @@ impl PromptRole {
         PromptRole::ExplorerSummarizer,
         PromptRole::ExplorerCritic,
         PromptRole::Answer,
+        PromptRole::KnowledgeSelect,
     ];
 
     /// The role's name, as in the prompt's `Role:` line and its file name.
@@ -50,6 +52,7 @@ impl PromptRole {
             PromptRole::ExplorerSummarizer => "explorer_summarizer",
             PromptRole::ExplorerCritic => "explorer_critic",
             PromptRole::Answer => "answer",
+            PromptRole::KnowledgeSelect => "knowledge_select",
         }
     }
 
@@ -65,6 +68,7 @@ impl PromptRole {
             PromptRole::ExplorerSummarizer => include_str!("../prompts/explorer_summarizer.md"),
             PromptRole::ExplorerCritic => include_str!("../prompts/explorer_critic.md"),
             PromptRole::Answer => include_str!("../prompts/answer.md"),
+            PromptRole::KnowledgeSelect => include_str!("../prompts/knowledge_select.md"),
         }
     }
 

@@ -444,3 +444,70 @@ async fn reading_a_store_that_is_not_there_says_so_and_creates_nothing() {
         "{lines:?}"
     );
 }
+
+/// `--knowledge-select model`: the store's candidates go to the model, and the reply holds
+/// what it picked, in its order.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_model_picks_the_knowledge_with_knowledge_select_model() {
+    let router = Router::start().await;
+    let dir = temp_dir("knowledge-select");
+    let db = dir.join("knowledge.sqlite");
+    let tips = dir.join("tips.json");
+    std::fs::write(
+        &tips,
+        r#"{"Notes": "New notes start with the + button.\nThe note list has a search field.",
+            "Clock": "Alarms are on the Alarm tab."}"#,
+    )
+    .unwrap();
+    knowledge(&db, &["import", tips.to_str().unwrap()]).await;
+    let script = Script::for_role(
+        "knowledge_select",
+        vec![ScriptEntry::reply("App: Notes\nItems: 2")],
+    );
+    let model = ScriptedModel::start(script).await.unwrap();
+    let _explorer = Proc::spawn(
+        "mobileuse-explorer",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--model-url",
+            &model.base_url(),
+            "--model",
+            "qwen2.5-vl-scripted",
+            "--knowledge-db",
+            db.to_str().unwrap(),
+            "--knowledge-select",
+            "model",
+        ],
+    );
+    router.wait_for_role(Role::Knowledge).await;
+    let args = [
+        "--connect",
+        &router.endpoint,
+        "knowledge",
+        "--db",
+        db.to_str().unwrap(),
+        "--json",
+        "search",
+        "--bus",
+        "Create a note called Groceries",
+    ];
+    let mut search = Proc::spawn("mobileuse", &args);
+    let line = search.wait_for_line("\"knowledge_id\"", 30).await;
+    let lines = [line];
+    let reply: serde_json::Value = serde_json::from_str(lines.last().unwrap()).unwrap();
+    let items = reply.as_array().unwrap();
+    assert_eq!(items.len(), 1, "{reply}");
+    let asked = model.requests_for("knowledge_select");
+    assert_eq!(asked.len(), 1, "one selection call");
+    // The model saw the candidates numbered, and its number 2 is the reply.
+    let prompt = asked[0].all_text();
+    let second = prompt
+        .lines()
+        .find(|l| l.starts_with("2. "))
+        .expect("numbered candidates");
+    assert!(
+        second.contains(items[0]["item"]["text"].as_str().unwrap()),
+        "{second}"
+    );
+}
