@@ -1,8 +1,12 @@
 //! The bridge's settings: flags (and their environment variables) over the
 //! `[device-bridge]` table of the TOML file over defaults, resolved once.
 
+use std::future::Future;
 use std::time::Duration;
 
+use mobileuse_protocol::{Bus, Role};
+use mobileuse_runtime::shutdown::Shutdown;
+use mobileuse_runtime::{Common, RoleArgs};
 use serde::{Deserialize, Serialize};
 
 use crate::adb::DEFAULT_SERVER;
@@ -77,7 +81,7 @@ pub struct BridgeConfig {
 
 impl Default for BridgeConfig {
     fn default() -> Self {
-        BridgeArgs::default().resolve(None)
+        BridgeArgs::default().resolve_file(None)
     }
 }
 
@@ -90,7 +94,8 @@ fn list(flag: &[String], file: Option<&Vec<String>>) -> Vec<String> {
 }
 
 impl BridgeArgs {
-    pub fn resolve(&self, file: Option<&BridgeFile>) -> BridgeConfig {
+    /// The flags over `file` (the `[device-bridge]` table) over the defaults.
+    pub fn resolve_file(&self, file: Option<&BridgeFile>) -> BridgeConfig {
         let file = file.cloned().unwrap_or_default();
         BridgeConfig {
             adb_server: self
@@ -144,22 +149,37 @@ impl BridgeConfig {
     }
 }
 
-/// The resolver handed to `mobileuse_runtime::start`.
-pub fn resolve(
-    args: &BridgeArgs,
-    common: &mobileuse_runtime::Common,
-) -> anyhow::Result<BridgeConfig> {
-    let file: BridgeFile = common.file.section("device-bridge")?;
-    Ok(args.resolve(Some(&file)))
-}
+/// `mobileuse-device-bridge`.
+impl RoleArgs for BridgeArgs {
+    type Config = BridgeConfig;
+    const ABOUT: &'static str =
+        "Runs the device bridge on the MobileUse bus: serves the phones of an adb server.";
 
-/// `--print-config`.
-pub fn print(common: &mobileuse_runtime::Common, config: &BridgeConfig) -> String {
-    format!(
-        "{}\n\n[device-bridge]\n{}",
-        mobileuse_runtime::print_common(common, &()),
-        toml::to_string(config).unwrap_or_default()
-    )
+    fn role(&self) -> Role {
+        Role::DeviceBridge
+    }
+
+    fn resolve(&self, common: &Common) -> anyhow::Result<BridgeConfig> {
+        let file: BridgeFile = common.file.section(self.table())?;
+        Ok(self.resolve_file(Some(&file)))
+    }
+
+    fn print_config(&self, common: &Common, config: &BridgeConfig) -> String {
+        format!(
+            "{}\n\n[{}]\n{}",
+            mobileuse_runtime::print_common(common),
+            self.table(),
+            toml::to_string(config).unwrap_or_default()
+        )
+    }
+
+    fn run(
+        config: BridgeConfig,
+        bus: Bus,
+        shutdown: Shutdown,
+    ) -> impl Future<Output = anyhow::Result<()>> {
+        crate::run(config, bus, shutdown)
+    }
 }
 
 #[cfg(test)]
@@ -176,7 +196,7 @@ mod tests {
             "adb_server = \"10.0.0.2:5037\"\ndevices = [\"a\"]\nswipe_duration_ms = 250\n",
         )
         .unwrap();
-        let from_file = BridgeArgs::default().resolve(Some(&file));
+        let from_file = BridgeArgs::default().resolve_file(Some(&file));
         assert_eq!(from_file.adb_server, "10.0.0.2:5037");
         assert_eq!(from_file.swipe_duration_ms, 250);
         assert!(from_file.serves("a") && !from_file.serves("b"));
@@ -185,7 +205,7 @@ mod tests {
             devices: vec!["b".into()],
             ..Default::default()
         }
-        .resolve(Some(&file));
+        .resolve_file(Some(&file));
         assert_eq!(flags.adb_server, "127.0.0.1:6000");
         assert!(flags.serves("b") && !flags.serves("a"));
         assert!(toml::from_str::<BridgeFile>("adb_servr = \"x\"").is_err());

@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use mobileuse_protocol::{
-    ActionRequest, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode, Frame, FrameId,
-    FrameRequest, Heartbeat, Service, ServiceError,
+    ActionRequest, AliveToken, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode,
+    Frame, FrameId, FrameRequest, Heartbeat, Service, ServiceError,
 };
 use tracing::{debug, warn, Instrument};
 
@@ -18,7 +18,7 @@ pub struct Presence {
     _capture: Service,
     _info: Service,
     _frames: Service,
-    _token: zenoh::liveliness::LivelinessToken,
+    _token: AliveToken,
 }
 
 fn service_error(e: &BridgeError) -> ServiceError {

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use common::{assert_executed, center_of, within, Rig, STEP};
 use mobileuse_protocol::{
-    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Bus, DeviceSerial, ErrorCode,
+    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, DeviceSerial, ErrorCode,
     InstanceId, QueryError, Role, Sender, SettleOptions, SystemButton,
 };
 
@@ -124,14 +124,10 @@ async fn a_duplicate_action_id_runs_once() {
 
     // The same id from another sender (the same session, another envelope sender) is
     // refused: not executed, and its first outcome not shown.
-    let other = Bus::from_session(
-        rig.bus.session().clone(),
-        rig.bus.keys().clone(),
-        Sender {
-            role: Role::Operator,
-            instance: InstanceId::new("someone-else").unwrap(),
-        },
-    );
+    let other = rig.bus.as_sender(Sender {
+        role: Role::Operator,
+        instance: InstanceId::new("someone-else").unwrap(),
+    });
     let device = DeviceSerial::new(serial.clone()).unwrap();
     let replay = other
         .query::<ActionRequest, ActionOutcome>(
@@ -200,7 +196,7 @@ async fn a_phone_dropped_mid_action_fails_in_time_and_comes_back() {
     );
 
     // adb connect again (the bridge keeps trying) and the phone is served again.
-    within("phone back", Duration::from_secs(60), async {
+    within(60, "phone back", async {
         loop {
             let o = rig
                 .act(
@@ -238,7 +234,7 @@ async fn an_adb_server_restart_is_survived() {
     rig.adb.kill();
     tokio::time::sleep(Duration::from_millis(500)).await;
     rig.adb.start_again();
-    within("served after the restart", Duration::from_secs(60), async {
+    within(60, "served after the restart", async {
         loop {
             let reply = rig
                 .bus

@@ -19,6 +19,7 @@ pub mod explore;
 pub mod safety;
 pub mod store;
 
+use std::future::Future;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -28,7 +29,7 @@ use mobileuse_protocol::{
     ServiceError,
 };
 use mobileuse_runtime::shutdown::Shutdown;
-use mobileuse_runtime::Common;
+use mobileuse_runtime::{Common, RoleArgs};
 use serde::Deserialize;
 use tracing::{info, warn};
 
@@ -75,9 +76,18 @@ pub struct ExplorerConfig {
     pub settings: ExploreSettings,
 }
 
-impl ExplorerArgs {
-    pub fn resolve(&self, common: &Common) -> anyhow::Result<ExplorerConfig> {
-        let file: ExplorerFile = common.file.section("explorer")?;
+/// `mobileuse-explorer`; `--print-config` masks the API key (`ModelConfig`'s Debug).
+impl RoleArgs for ExplorerArgs {
+    type Config = ExplorerConfig;
+    const ABOUT: &'static str = "Runs the Explorer on the MobileUse bus: exploration of \
+        unfamiliar apps and the knowledge store's retrieval service.";
+
+    fn role(&self) -> Role {
+        Role::Explorer
+    }
+
+    fn resolve(&self, common: &Common) -> anyhow::Result<ExplorerConfig> {
+        let file: ExplorerFile = common.file.section(self.table())?;
         let temperature = self
             .explore_temperature
             .or(file.explore_temperature)
@@ -103,14 +113,14 @@ impl ExplorerArgs {
             },
         })
     }
-}
 
-/// `--print-config` of the explorer (the API key masked by `ModelConfig`'s Debug).
-pub fn print_config(common: &Common, config: &ExplorerConfig) -> String {
-    format!(
-        "{}\n[explorer]\n{config:#?}",
-        mobileuse_runtime::print_common(common, &())
-    )
+    fn run(
+        config: ExplorerConfig,
+        bus: Bus,
+        shutdown: Shutdown,
+    ) -> impl Future<Output = anyhow::Result<()>> {
+        run(config, bus, shutdown)
+    }
 }
 
 /// Serves knowledge queries and exploration requests until `shutdown`.

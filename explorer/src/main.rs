@@ -1,26 +1,5 @@
-use clap::Parser;
-use mobileuse_protocol::Role;
+//! `mobileuse-explorer`: the Explorer and the knowledge service as a process of its own.
 
-/// Runs the Explorer on the MobileUse bus: exploration of unfamiliar apps and the knowledge
-/// store's retrieval service.
-#[derive(Debug, Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    common: mobileuse_runtime::CommonArgs,
-    #[command(flatten)]
-    explorer: mobileuse_explorer::ExplorerArgs,
-}
-
-#[tokio::main(flavor = "multi_thread")]
-async fn main() -> anyhow::Result<()> {
-    let args = Args::parse();
-    mobileuse_runtime::start(
-        Role::Explorer,
-        &args.common,
-        |common| args.explorer.resolve(common),
-        mobileuse_explorer::print_config,
-        mobileuse_explorer::run,
-    )
-    .await
+fn main() -> anyhow::Result<()> {
+    mobileuse_runtime::role_main::<mobileuse_explorer::ExplorerArgs>()
 }

@@ -72,7 +72,7 @@ pub enum Command {
 pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let common = cli.common.resolve(Role::Cli)?;
     if common.print_config {
-        println!("{}", mobileuse_runtime::print_common(&common, &()));
+        println!("{}", mobileuse_runtime::print_common(&common));
         return Ok(ExitCode::SUCCESS);
     }
     let shutdown = Shutdown::new();

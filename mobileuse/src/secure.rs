@@ -2,7 +2,7 @@
 //!
 //! `init DIR` makes a certificate authority, one certificate, key, password and Zenoh client
 //! config per identity, and the router's certificate, password dictionary and config with its
-//! access-control list (the layout is in [`mobileuse_protocol::secure`]). `add` issues another
+//! access-control list (the layout is in [`mobileuse_runtime::secure`]). `add` issues another
 //! identity (a second device bridge on a Pi, say), `rotate` gives one identity a new key and
 //! certificate, `acl` prints who may do what. Keys and passwords are written 0600 and never
 //! printed.
@@ -14,10 +14,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use mobileuse_protocol::acl::{self, IdentityEntry, IdentityKind};
-use mobileuse_protocol::secure::{
-    self, identity_dir, router_dir, tls_endpoint, Deployment, IdentityFile, DEFAULT_PORT,
-};
+use mobileuse_protocol::secure::{self, tls_endpoint, Setting, DEFAULT_PORT};
 use mobileuse_protocol::{InstanceId, Keys};
+use mobileuse_runtime::secure::{
+    identity_dir, router_dir, router_security, Deployment, IdentityFile,
+};
 use rcgen::{
     BasicConstraints, CertificateParams, DnType, ExtendedKeyUsagePurpose, IsCa, Issuer, KeyPair,
     KeyUsagePurpose,
@@ -302,7 +303,7 @@ fn issue_identity(
         ("mode", serde_json::json!("client")),
         ("connect/endpoints", serde_json::json!(identity.connect)),
     ];
-    settings.extend(secure::identity_settings(&idir, &identity)?);
+    settings.extend(secure::identity_settings(&idir.client_identity(&identity))?);
     write_json5(&idir.zenoh_config(), &settings)?;
     Ok(())
 }
@@ -333,7 +334,7 @@ fn write_router(
     }
     write_file(&rdir.join("passwords.txt"), passwords.as_bytes(), 0o600)?;
     let mut settings = vec![("mode", serde_json::json!("router"))];
-    settings.extend(secure::router_settings(dir, &[])?);
+    settings.extend(secure::router_settings(&router_security(dir)?, &[])?);
     write_json5(&rdir.join("zenoh.json5"), &settings)?;
     Ok(())
 }
@@ -346,7 +347,7 @@ fn new_password() -> String {
     )
 }
 
-fn write_json5(path: &Path, settings: &[(&'static str, serde_json::Value)]) -> anyhow::Result<()> {
+fn write_json5(path: &Path, settings: &[Setting]) -> anyhow::Result<()> {
     let doc = serde_json::to_string_pretty(&secure::settings_document(settings))?;
     write_file(
         path,

@@ -61,7 +61,7 @@ impl Exposure {
         let listen = match (&self.secure, given) {
             (_, Some(listen)) => listen,
             (Some(dir), None) => {
-                let deployment = mobileuse_protocol::secure::Deployment::load(dir)?;
+                let deployment = mobileuse_runtime::secure::Deployment::load(dir)?;
                 mobileuse_protocol::secure::tls_endpoint(default_port_host, deployment.port)
             }
             (None, None) => default_plain.to_owned(),
@@ -104,7 +104,7 @@ pub async fn router(common: &Common, args: RouterArgs, shutdown: Shutdown) -> an
         .listen(given, mobileuse_protocol::bus::DEFAULT_ROUTER, "0.0.0.0")?;
     let router = open_router(common, &listen, args.exposure.secure.as_deref()).await?;
     shutdown.wait().await;
-    let _ = tokio::time::timeout(Duration::from_secs(1), router.session().close()).await;
+    router.close().await;
     Ok(())
 }
 
@@ -114,7 +114,9 @@ async fn open_router(common: &Common, listen: &str, secure: Option<&Path>) -> an
         connect: Vec::new(),
         listen: vec![listen.to_owned()],
         identity: None,
-        secure_router: secure.map(Path::to_owned),
+        secure_router: secure
+            .map(mobileuse_runtime::secure::router_security)
+            .transpose()?,
         ..common.bus.clone()
     };
     let router = Bus::open(&config, Role::Cli, common.instance.clone())
@@ -259,7 +261,7 @@ impl Stack {
                 root: &common.bus.root,
                 identity: secure
                     .as_deref()
-                    .map(|dir| mobileuse_protocol::secure::identity_dir(dir, spec.name).dir),
+                    .map(|dir| mobileuse_runtime::secure::identity_dir(dir, spec.name).dir),
                 config: common.file.path.as_deref(),
             };
             match spawn(&bin_dir, spec, extra, &child) {
@@ -344,7 +346,7 @@ impl Stack {
     /// SIGTERM to every child, SIGKILL to those still running after `grace`, then the router.
     pub async fn stop(&mut self, grace: Duration) {
         stop_all(&mut self.children, grace).await;
-        let _ = tokio::time::timeout(Duration::from_secs(1), self.router.session().close()).await;
+        self.router.clone().close().await;
     }
 }
 

@@ -5,27 +5,22 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use mobileuse_protocol::secure::identity_dir;
+use mobileuse_protocol::secure::{ClientIdentity, SecureError};
 use mobileuse_protocol::{
     Action, ActionOutcome, ActionRequest, ActionStatus, Bus, BusConfig, BusError, DeviceSerial,
     ErrorCode, InstanceId, Mode, Role, ServiceError, TaskEvent, TaskEventKind,
 };
+use mobileuse_runtime::secure::{identity_dir, router_security, IdentityDir};
+use mobileuse_test_support::{free_port, within};
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("free port")
+/// The identity in `dir`, read as `--identity DIR` reads it.
+fn load_identity(dir: &Path) -> Result<ClientIdentity, SecureError> {
+    let dir = IdentityDir::new(dir);
+    Ok(dir.client_identity(&dir.load()?))
 }
 
 fn temp_dir(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("mu-{name}-{}", uuid::Uuid::new_v4()))
-}
-
-async fn within<F: std::future::Future>(seconds: u64, what: &str, f: F) -> F::Output {
-    tokio::time::timeout(Duration::from_secs(seconds), f)
-        .await
-        .unwrap_or_else(|_| panic!("{what} took over {seconds} s"))
 }
 
 struct Deployment {
@@ -44,7 +39,7 @@ impl Deployment {
             mode: Mode::Router,
             connect: vec![],
             listen: vec![format!("tls/127.0.0.1:{port}")],
-            secure_router: Some(dir.clone()),
+            secure_router: Some(router_security(&dir).expect("the router's files")),
             ..BusConfig::default()
         };
         let router = within(
@@ -64,7 +59,7 @@ impl Deployment {
     async fn open_as(&self, identity: &Path, role: Role) -> Result<Bus, BusError> {
         let config = BusConfig {
             connect: vec![format!("tls/127.0.0.1:{}", self.port)],
-            identity: Some(identity.to_owned()),
+            identity: Some(load_identity(identity)?),
             ..BusConfig::default()
         };
         within(
@@ -281,7 +276,7 @@ async fn assert_refused(dep: &Deployment, identity: Option<&Path>, what: &str) {
         } else {
             format!("tcp/127.0.0.1:{}", dep.port)
         }],
-        identity: identity.map(Path::to_owned),
+        identity: identity.map(|dir| load_identity(dir).expect("a readable identity")),
         ..BusConfig::default()
     };
     let result = within(

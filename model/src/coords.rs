@@ -40,67 +40,9 @@ pub struct ModelSpace {
     pub height: u32,
 }
 
-/// The action as the model meant it: [`Action`] with model-space coordinates.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "action", rename_all = "snake_case")]
-pub enum ModelAction {
-    Key {
-        text: String,
-    },
-    Click {
-        coordinate: ModelPoint,
-    },
-    LongPress {
-        coordinate: ModelPoint,
-        time_ms: u32,
-    },
-    Swipe {
-        coordinate: ModelPoint,
-        coordinate2: ModelPoint,
-    },
-    Type {
-        text: String,
-    },
-    ClearText,
-    SystemButton {
-        button: mobileuse_protocol::messages::SystemButton,
-    },
-    Open {
-        text: String,
-    },
-    Wait {
-        time_ms: u32,
-    },
-    TakeNote {
-        text: String,
-    },
-    Answer {
-        text: String,
-    },
-    Terminate {
-        status: mobileuse_protocol::messages::TerminateStatus,
-    },
-}
-
-impl ModelAction {
-    /// The canonical action type (`click`, `long_press`, ...), as in [`Action::name`].
-    pub fn name(&self) -> &'static str {
-        match self {
-            ModelAction::Key { .. } => "key",
-            ModelAction::Click { .. } => "click",
-            ModelAction::LongPress { .. } => "long_press",
-            ModelAction::Swipe { .. } => "swipe",
-            ModelAction::Type { .. } => "type",
-            ModelAction::ClearText => "clear_text",
-            ModelAction::SystemButton { .. } => "system_button",
-            ModelAction::Open { .. } => "open",
-            ModelAction::Wait { .. } => "wait",
-            ModelAction::TakeNote { .. } => "take_note",
-            ModelAction::Answer { .. } => "answer",
-            ModelAction::Terminate { .. } => "terminate",
-        }
-    }
-}
+/// The action as the model meant it: [`Action`] with model-space coordinates. Its name
+/// ([`Action::name`]) and JSON form are those of the device action.
+pub type ModelAction = Action<ModelPoint>;
 
 /// Qwen2.5-VL's `smart_resize`: the `(height, width)` the model sees an image of
 /// `height x width` at. Each side becomes a multiple of `factor` (rounded half to even, as
@@ -267,66 +209,12 @@ impl CoordinateContract {
 
     /// The action in device pixels.
     pub fn to_device_action(&self, action: &ModelAction) -> Action {
-        match action.clone() {
-            ModelAction::Key { text } => Action::Key { text },
-            ModelAction::Click { coordinate } => Action::Click {
-                coordinate: self.to_device(coordinate),
-            },
-            ModelAction::LongPress {
-                coordinate,
-                time_ms,
-            } => Action::LongPress {
-                coordinate: self.to_device(coordinate),
-                time_ms,
-            },
-            ModelAction::Swipe {
-                coordinate,
-                coordinate2,
-            } => Action::Swipe {
-                coordinate: self.to_device(coordinate),
-                coordinate2: self.to_device(coordinate2),
-            },
-            ModelAction::Type { text } => Action::Type { text },
-            ModelAction::ClearText => Action::ClearText,
-            ModelAction::SystemButton { button } => Action::SystemButton { button },
-            ModelAction::Open { text } => Action::Open { text },
-            ModelAction::Wait { time_ms } => Action::Wait { time_ms },
-            ModelAction::TakeNote { text } => Action::TakeNote { text },
-            ModelAction::Answer { text } => Action::Answer { text },
-            ModelAction::Terminate { status } => Action::Terminate { status },
-        }
+        action.clone().map_points(|p| self.to_device(p))
     }
 
     /// A device action in the model's coordinates (for showing history to the model).
     pub fn to_model_action(&self, action: &Action) -> ModelAction {
-        match action.clone() {
-            Action::Key { text } => ModelAction::Key { text },
-            Action::Click { coordinate } => ModelAction::Click {
-                coordinate: self.to_model(coordinate),
-            },
-            Action::LongPress {
-                coordinate,
-                time_ms,
-            } => ModelAction::LongPress {
-                coordinate: self.to_model(coordinate),
-                time_ms,
-            },
-            Action::Swipe {
-                coordinate,
-                coordinate2,
-            } => ModelAction::Swipe {
-                coordinate: self.to_model(coordinate),
-                coordinate2: self.to_model(coordinate2),
-            },
-            Action::Type { text } => ModelAction::Type { text },
-            Action::ClearText => ModelAction::ClearText,
-            Action::SystemButton { button } => ModelAction::SystemButton { button },
-            Action::Open { text } => ModelAction::Open { text },
-            Action::Wait { time_ms } => ModelAction::Wait { time_ms },
-            Action::TakeNote { text } => ModelAction::TakeNote { text },
-            Action::Answer { text } => ModelAction::Answer { text },
-            Action::Terminate { status } => ModelAction::Terminate { status },
-        }
+        action.clone().map_points(|p| self.to_model(p))
     }
 }
 

@@ -11,45 +11,22 @@
 
 use std::collections::BTreeSet;
 
-/// The roles that have a prompt.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum PromptRole {
-    Operator,
-    ActionReflector,
-    TrajectoryReflector,
-    GlobalReflector,
-    Progressor,
-    Explorer,
-    ExplorerSummarizer,
-    ExplorerCritic,
+mobileuse_protocol::named_enum! {
+    /// The roles that have a prompt; a name is the prompt's `Role:` line and its file name.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+    pub enum PromptRole, UnknownPromptRole "prompt role" {
+        Operator => "operator",
+        ActionReflector => "action_reflector",
+        TrajectoryReflector => "trajectory_reflector",
+        GlobalReflector => "global_reflector",
+        Progressor => "progressor",
+        Explorer => "explorer",
+        ExplorerSummarizer => "explorer_summarizer",
+        ExplorerCritic => "explorer_critic",
+    }
 }
 
 impl PromptRole {
-    pub const ALL: [PromptRole; 8] = [
-        PromptRole::Operator,
-        PromptRole::ActionReflector,
-        PromptRole::TrajectoryReflector,
-        PromptRole::GlobalReflector,
-        PromptRole::Progressor,
-        PromptRole::Explorer,
-        PromptRole::ExplorerSummarizer,
-        PromptRole::ExplorerCritic,
-    ];
-
-    /// The role's name, as in the prompt's `Role:` line and its file name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            PromptRole::Operator => "operator",
-            PromptRole::ActionReflector => "action_reflector",
-            PromptRole::TrajectoryReflector => "trajectory_reflector",
-            PromptRole::GlobalReflector => "global_reflector",
-            PromptRole::Progressor => "progressor",
-            PromptRole::Explorer => "explorer",
-            PromptRole::ExplorerSummarizer => "explorer_summarizer",
-            PromptRole::ExplorerCritic => "explorer_critic",
-        }
-    }
-
     /// The template text.
     pub fn template(self) -> &'static str {
         match self {

@@ -1,7 +1,6 @@
 //! The model client against the scripted server over real HTTP: what is sent, retries,
 //! timeouts, errors, re-asking, and confidence from log-probabilities.
 
-use std::future::Future;
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -11,13 +10,7 @@ use mobileuse_model::{
     ImageData, ModelClient, ModelConfig, ModelError, ModelFamily, OperatorInputs,
 };
 use mobileuse_protocol::messages::{Action, Point, Size, SystemButton};
-use mobileuse_test_support::{LogprobSpec, Script, ScriptEntry, ScriptedModel};
-
-async fn within<F: Future>(fut: F) -> F::Output {
-    tokio::time::timeout(Duration::from_secs(30), fut)
-        .await
-        .expect("the test timed out")
-}
+use mobileuse_test_support::{within, LogprobSpec, Script, ScriptEntry, ScriptedModel};
 
 const CLICK_REPLY: &str = "Thought: The Notes app is on the home screen; I should click it.\nAction: Tap the Notes icon\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [546, 1204]}}\n</tool_call>";
 
@@ -60,22 +53,25 @@ fn operator_request(contract: &CoordinateContract) -> Vec<ChatMessage> {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
-    let server = within(ScriptedModel::start(Script::for_role(
-        "operator",
-        vec![ScriptEntry::reply(CLICK_REPLY)],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "operator",
+            vec![ScriptEntry::reply(CLICK_REPLY)],
+        )),
+    )
     .await
     .unwrap();
     let mut config = config(&server);
     config.api_key = Some(ApiKey::new("sk-test-key"));
     let client = ModelClient::new(config).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let reply = within(ask_action(
-        &client,
-        operator_request(&contract),
-        &contract,
-        2,
-    ))
+    let reply = within(
+        30,
+        "the step",
+        ask_action(&client, operator_request(&contract), &contract, 2),
+    )
     .await
     .unwrap();
     assert_eq!(
@@ -119,19 +115,23 @@ async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn retries_429_with_retry_after_and_500_then_succeeds() {
-    let server = within(ScriptedModel::start(Script::for_role(
-        "default",
-        vec![
-            ScriptEntry::http_error(429).retry_after(1),
-            ScriptEntry::http_error(500),
-            ScriptEntry::reply("hello"),
-        ],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "default",
+            vec![
+                ScriptEntry::http_error(429).retry_after(1),
+                ScriptEntry::http_error(500),
+                ScriptEntry::reply("hello"),
+            ],
+        )),
+    )
     .await
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let started = Instant::now();
-    let reply = within(client.chat(&[ChatMessage::user("hi")]))
+    let reply = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap();
     assert_eq!(reply.text, "hello");
@@ -146,16 +146,20 @@ async fn retries_429_with_retry_after_and_500_then_succeeds() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn gives_up_after_max_retries_with_the_status() {
-    let server = within(ScriptedModel::start(Script::for_role(
-        "default",
-        vec![ScriptEntry::http_error(503); 4],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "default",
+            vec![ScriptEntry::http_error(503); 4],
+        )),
+    )
     .await
     .unwrap();
     let mut config = config(&server);
     config.max_retries = 2;
     let client = ModelClient::new(config).unwrap();
-    let err = within(client.chat(&[ChatMessage::user("hi")]))
+    let err = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap_err();
     assert!(
@@ -174,16 +178,20 @@ async fn gives_up_after_max_retries_with_the_status() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_hang_times_out_and_the_retry_succeeds() {
-    let server = within(ScriptedModel::start(Script::for_role(
-        "default",
-        vec![ScriptEntry::hang(), ScriptEntry::reply("after the hang")],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "default",
+            vec![ScriptEntry::hang(), ScriptEntry::reply("after the hang")],
+        )),
+    )
     .await
     .unwrap();
     let mut config = config(&server);
     config.timeout_ms = 300;
     let client = ModelClient::new(config).unwrap();
-    let reply = within(client.chat(&[ChatMessage::user("hi")]))
+    let reply = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap();
     assert_eq!(reply.text, "after the hang");
@@ -192,17 +200,18 @@ async fn a_hang_times_out_and_the_retry_succeeds() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_hang_every_time_is_a_timeout_error() {
-    let server = within(ScriptedModel::start(Script::for_role(
-        "default",
-        vec![ScriptEntry::hang(); 2],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role("default", vec![ScriptEntry::hang(); 2])),
+    )
     .await
     .unwrap();
     let mut config = config(&server);
     config.timeout_ms = 200;
     config.max_retries = 1;
     let client = ModelClient::new(config).unwrap();
-    let err = within(client.chat(&[ChatMessage::user("hi")]))
+    let err = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap_err();
     assert!(
@@ -215,11 +224,13 @@ async fn a_hang_every_time_is_a_timeout_error() {
 async fn unauthorized_says_to_check_the_api_key_and_is_not_retried() {
     let mut script = Script::for_role("default", vec![ScriptEntry::reply("never")]);
     script.api_key = Some("right-key".to_string());
-    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let server = within(30, "the step", ScriptedModel::start(script))
+        .await
+        .unwrap();
     let mut config = config(&server);
     config.api_key = Some(ApiKey::new("wrong-key"));
     let client = ModelClient::new(config).unwrap();
-    let err = within(client.chat(&[ChatMessage::user("hi")]))
+    let err = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap_err();
     assert!(matches!(err, ModelError::Unauthorized { .. }), "{err:?}");
@@ -232,9 +243,11 @@ async fn unauthorized_says_to_check_the_api_key_and_is_not_retried() {
 async fn an_unknown_model_names_the_model_and_the_url() {
     let mut script = Script::for_role("default", vec![ScriptEntry::reply("never")]);
     script.models = vec!["served-model".to_string()];
-    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let server = within(30, "the step", ScriptedModel::start(script))
+        .await
+        .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
-    let err = within(client.chat(&[ChatMessage::user("hi")]))
+    let err = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
         .unwrap_err();
     let message = err.to_string();
@@ -248,7 +261,7 @@ async fn an_unknown_model_names_the_model_and_the_url() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
-    let server = within(ScriptedModel::start(Script::for_role(
+    let server = within(30, "the step", ScriptedModel::start(Script::for_role(
         "operator",
         vec![
             ScriptEntry::garbage("<html>502 Bad Gateway</html>"),
@@ -262,12 +275,11 @@ async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let reply = within(ask_action(
-        &client,
-        operator_request(&contract),
-        &contract,
-        2,
-    ))
+    let reply = within(
+        30,
+        "the step",
+        ask_action(&client, operator_request(&contract), &contract, 2),
+    )
     .await
     .unwrap();
     assert_eq!(
@@ -297,25 +309,28 @@ async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn replies_that_never_parse_end_in_an_error_not_an_action() {
-    let server = within(ScriptedModel::start(Script::for_role(
-        "operator",
-        vec![
-            ScriptEntry::reply("I think the task is done."),
-            ScriptEntry::reply("<tool_call>{\"action\": \"teleport\"}</tool_call>"),
-            ScriptEntry::reply("<tool_call>{\"action\": \"terminate\"}</tool_call>"),
-            ScriptEntry::reply(CLICK_REPLY),
-        ],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "operator",
+            vec![
+                ScriptEntry::reply("I think the task is done."),
+                ScriptEntry::reply("<tool_call>{\"action\": \"teleport\"}</tool_call>"),
+                ScriptEntry::reply("<tool_call>{\"action\": \"terminate\"}</tool_call>"),
+                ScriptEntry::reply(CLICK_REPLY),
+            ],
+        )),
+    )
     .await
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let err = within(ask_action(
-        &client,
-        operator_request(&contract),
-        &contract,
-        2,
-    ))
+    let err = within(
+        30,
+        "the step",
+        ask_action(&client, operator_request(&contract), &contract, 2),
+    )
     .await
     .unwrap_err();
     match err {
@@ -372,33 +387,35 @@ async fn confidence_is_the_mean_logprob_of_the_action_type_tokens() {
     .map(|(t, l)| (t.to_string(), *l))
     .collect();
     let text: String = tokens.iter().map(|(t, _)| t.as_str()).collect();
-    let server = within(ScriptedModel::start(Script::for_role(
-        "operator",
-        vec![
-            ScriptEntry::reply(text).with_logprobs(LogprobSpec::Tokens(tokens)),
-            ScriptEntry::reply(CLICK_REPLY).with_action_logprob(-1.5),
-        ],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "operator",
+            vec![
+                ScriptEntry::reply(text).with_logprobs(LogprobSpec::Tokens(tokens)),
+                ScriptEntry::reply(CLICK_REPLY).with_action_logprob(-1.5),
+            ],
+        )),
+    )
     .await
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let first = within(ask_action(
-        &client,
-        operator_request(&contract),
-        &contract,
-        0,
-    ))
+    let first = within(
+        30,
+        "the step",
+        ask_action(&client, operator_request(&contract), &contract, 0),
+    )
     .await
     .unwrap();
     let c = first.confidence.unwrap();
     assert!((c - (-0.6)).abs() < 1e-9, "confidence {c}");
-    let second = within(ask_action(
-        &client,
-        operator_request(&contract),
-        &contract,
-        0,
-    ))
+    let second = within(
+        30,
+        "the step",
+        ask_action(&client, operator_request(&contract), &contract, 0),
+    )
     .await
     .unwrap();
     let c = second.confidence.unwrap();
@@ -430,21 +447,24 @@ async fn no_logprobs_gives_no_confidence_and_warns_once() {
         .finish();
     let _guard = tracing::subscriber::set_default(subscriber);
 
-    let server = within(ScriptedModel::start(Script::for_role(
-        "operator",
-        vec![ScriptEntry::reply(CLICK_REPLY).without_logprobs(); 2],
-    )))
+    let server = within(
+        30,
+        "the step",
+        ScriptedModel::start(Script::for_role(
+            "operator",
+            vec![ScriptEntry::reply(CLICK_REPLY).without_logprobs(); 2],
+        )),
+    )
     .await
     .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
     for _ in 0..2 {
-        let reply = within(ask_action(
-            &client,
-            operator_request(&contract),
-            &contract,
-            0,
-        ))
+        let reply = within(
+            30,
+            "the step",
+            ask_action(&client, operator_request(&contract), &contract, 0),
+        )
         .await
         .unwrap();
         assert_eq!(reply.confidence, None);
@@ -468,7 +488,9 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
     script
         .model_roles
         .insert("judge-model".to_string(), "global_reflector".to_string());
-    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let server = within(30, "the step", ScriptedModel::start(script))
+        .await
+        .unwrap();
     let client = ModelClient::new(config(&server)).unwrap();
     let prompt = mobileuse_model::PromptRole::Progressor
         .render(&[
@@ -479,18 +501,22 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
             ("reflections", "none"),
         ])
         .unwrap();
-    let reply = within(client.chat(&[ChatMessage::user(prompt)]))
+    let reply = within(30, "the step", client.chat(&[ChatMessage::user(prompt)]))
         .await
         .unwrap();
     assert_eq!(reply.text, "Progress: one");
     let mut judge = config(&server);
     judge.model = "judge-model".to_string();
     let judge = ModelClient::new(judge).unwrap();
-    let reply = within(judge.chat(&[ChatMessage::user("is it done?")]))
-        .await
-        .unwrap();
+    let reply = within(
+        30,
+        "the step",
+        judge.chat(&[ChatMessage::user("is it done?")]),
+    )
+    .await
+    .unwrap();
     assert_eq!(reply.text, "Verdict: done");
-    let reply = within(client.chat(&[ChatMessage::user("hello")]))
+    let reply = within(30, "the step", client.chat(&[ChatMessage::user("hello")]))
         .await
         .unwrap();
     assert_eq!(reply.text, "plain");

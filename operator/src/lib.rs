@@ -17,6 +17,7 @@ pub mod task;
 pub mod triggers;
 
 use std::collections::HashMap;
+use std::future::Future;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -26,7 +27,7 @@ use mobileuse_protocol::{
     TaskStatusReply, TaskStatusRequest, WorkerPool,
 };
 use mobileuse_runtime::shutdown::Shutdown;
-use mobileuse_runtime::Common;
+use mobileuse_runtime::{Common, RoleArgs};
 use serde::Deserialize;
 use tracing::{error, info, warn};
 
@@ -76,9 +77,17 @@ fn default_journal_dir() -> PathBuf {
     state.join("mobileuse/journal")
 }
 
-impl OperatorArgs {
-    pub fn resolve(&self, common: &Common) -> anyhow::Result<OperatorConfig> {
-        let file: OperatorFile = common.file.section("operator")?;
+/// `mobileuse-operator`; `--print-config` masks the API key (`ModelConfig`'s Debug).
+impl RoleArgs for OperatorArgs {
+    type Config = OperatorConfig;
+    const ABOUT: &'static str = "Runs the Operator on the MobileUse bus.";
+
+    fn role(&self) -> Role {
+        Role::Operator
+    }
+
+    fn resolve(&self, common: &Common) -> anyhow::Result<OperatorConfig> {
+        let file: OperatorFile = common.file.section(self.table())?;
         Ok(OperatorConfig {
             model: self.model.resolve(file.model),
             journal_dir: self
@@ -91,14 +100,14 @@ impl OperatorArgs {
             reflector_timeout_ms: file.reflector_timeout_ms.unwrap_or(120_000),
         })
     }
-}
 
-/// `--print-config` of the operator (the API key masked by `ModelConfig`'s Debug).
-pub fn print_config(common: &Common, config: &OperatorConfig) -> String {
-    format!(
-        "{}\n[operator]\n{config:#?}",
-        mobileuse_runtime::print_common(common, &())
-    )
+    fn run(
+        config: OperatorConfig,
+        bus: Bus,
+        shutdown: Shutdown,
+    ) -> impl Future<Output = anyhow::Result<()>> {
+        run(config, bus, shutdown)
+    }
 }
 
 /// Serves tasks until `shutdown`. Tasks still running then stay in the journal and resume

@@ -5,6 +5,7 @@
 //! Serves `svc/progressor/{instance}` (`ProgressRequest` -> `ProgressRecord`). Without a model
 //! the service stays up and answers each request with `Unavailable` and how to configure one.
 
+use std::future::Future;
 use std::sync::Arc;
 
 use mobileuse_model::{
@@ -15,7 +16,7 @@ use mobileuse_protocol::{
     ServiceError, StepSummary,
 };
 use mobileuse_runtime::shutdown::Shutdown;
-use mobileuse_runtime::Common;
+use mobileuse_runtime::{Common, RoleArgs};
 use serde::Deserialize;
 use tracing::{debug, info, warn};
 
@@ -39,21 +40,29 @@ pub struct ProgressorConfig {
     pub model: Option<ModelConfig>,
 }
 
-impl ProgressorArgs {
-    pub fn resolve(&self, common: &Common) -> anyhow::Result<ProgressorConfig> {
-        let file: ProgressorFile = common.file.section(Role::Progressor.as_str())?;
+/// `mobileuse-progressor`; `--print-config` masks the API key (`ModelConfig`'s Debug).
+impl RoleArgs for ProgressorArgs {
+    type Config = ProgressorConfig;
+    const ABOUT: &'static str = "Runs the Progressor on the MobileUse bus.";
+
+    fn role(&self) -> Role {
+        Role::Progressor
+    }
+
+    fn resolve(&self, common: &Common) -> anyhow::Result<ProgressorConfig> {
+        let file: ProgressorFile = common.file.section(self.table())?;
         Ok(ProgressorConfig {
             model: self.model.resolve(file.model),
         })
     }
-}
 
-/// `--print-config` of the progressor (the API key masked).
-pub fn print_config(common: &Common, config: &ProgressorConfig) -> String {
-    format!(
-        "{}\n[progressor]\n{config:#?}",
-        mobileuse_runtime::print_common(common, &())
-    )
+    fn run(
+        config: ProgressorConfig,
+        bus: Bus,
+        shutdown: Shutdown,
+    ) -> impl Future<Output = anyhow::Result<()>> {
+        run(config, bus, shutdown)
+    }
 }
 
 fn step_line(s: &StepSummary) -> String {

@@ -11,53 +11,34 @@
 //! out; a query needs `query` in from the caller and out to the responder, and `reply` the
 //! other way; a queryable or liveliness token needs its declaration allowed.
 
-use std::fmt;
-use std::str::FromStr;
-
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::keys::Keys;
 use crate::role::Role;
 
-/// The kinds of identity a secure deployment issues certificates for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum IdentityKind {
-    Operator,
-    ActionReflector,
-    TrajectoryReflector,
-    GlobalReflector,
-    Progressor,
-    Explorer,
-    DeviceBridge,
-    /// A person at the command line: `mobileuse run`, `act`, `explore`, `devices`, `screenshot`.
-    Admin,
-    /// Read-only: `mobileuse monitor` and dashboards.
-    Monitor,
+crate::named_enum! {
+    /// The kinds of identity a secure deployment issues certificates for. A process kind has
+    /// the name of the role it plays ([`IdentityKind::role`]).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    pub enum IdentityKind, UnknownIdentityKind "identity kind" {
+        Operator => Role::Operator.as_str(),
+        ActionReflector => Role::ActionReflector.as_str(),
+        TrajectoryReflector => Role::TrajectoryReflector.as_str(),
+        GlobalReflector => Role::GlobalReflector.as_str(),
+        Progressor => Role::Progressor.as_str(),
+        Explorer => Role::Explorer.as_str(),
+        DeviceBridge => Role::DeviceBridge.as_str(),
+        /// A person at the command line: `mobileuse run`, `act`, `explore`, `devices`,
+        /// `screenshot`.
+        Admin => "admin",
+        /// Read-only: `mobileuse monitor` and dashboards.
+        Monitor => "monitor",
+    }
 }
 
 impl IdentityKind {
-    pub const ALL: [IdentityKind; 9] = [
-        IdentityKind::Operator,
-        IdentityKind::ActionReflector,
-        IdentityKind::TrajectoryReflector,
-        IdentityKind::GlobalReflector,
-        IdentityKind::Progressor,
-        IdentityKind::Explorer,
-        IdentityKind::DeviceBridge,
-        IdentityKind::Admin,
-        IdentityKind::Monitor,
-    ];
-
-    pub fn as_str(self) -> &'static str {
-        match self {
-            IdentityKind::Admin => "admin",
-            IdentityKind::Monitor => "monitor",
-            other => other.role().as_str(),
-        }
-    }
-
     /// The role this identity's processes speak as in their envelopes.
     pub fn role(self) -> Role {
         match self {
@@ -70,26 +51,6 @@ impl IdentityKind {
             IdentityKind::DeviceBridge => Role::DeviceBridge,
             IdentityKind::Admin | IdentityKind::Monitor => Role::Cli,
         }
-    }
-}
-
-impl fmt::Display for IdentityKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown identity kind {0:?}; known: operator, action-reflector, trajectory-reflector, global-reflector, progressor, explorer, device-bridge, admin, monitor")]
-pub struct UnknownIdentityKind(pub String);
-
-impl FromStr for IdentityKind {
-    type Err = UnknownIdentityKind;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        IdentityKind::ALL
-            .into_iter()
-            .find(|k| k.as_str() == s)
-            .ok_or_else(|| UnknownIdentityKind(s.to_owned()))
     }
 }
 
@@ -338,6 +299,18 @@ mod tests {
                 IdentityKind::Operator | IdentityKind::Admin | IdentityKind::Explorer
             );
             assert_eq!(can(kind, Access::Query, act), expected, "{kind}");
+        }
+    }
+
+    #[test]
+    fn a_process_kind_has_its_roles_name() {
+        for kind in IdentityKind::ALL {
+            if kind.role() != Role::Cli {
+                assert_eq!(kind.as_str(), kind.role().as_str());
+            }
+            assert_eq!(kind.as_str().parse::<IdentityKind>().unwrap(), kind);
+            let json = serde_json::to_string(&kind).unwrap();
+            assert_eq!(json, format!("\"{}\"", kind.as_str()));
         }
     }
 

@@ -7,10 +7,15 @@
 //! - [`keys`]: one function per key expression.
 //! - [`limits`]: the byte limit of every message kind (checked before decoding) and the
 //!   field limits of requests.
-//! - [`bus`]: shared bus flags, opening a Zenoh session, typed publish/subscribe/query/serve.
+//! - [`bus`]: the resolved bus settings, opening a Zenoh session, typed
+//!   publish/subscribe/query/serve, liveliness and watches. No raw session leaves it.
 //! - [`pool`]: worker pools over liveliness, for services that scale out.
 //! - [`acl`]: who may do what on the bus, the table the router's access-control list is
-//!   written from; [`secure`]: the secure profile's files and the Zenoh settings they make.
+//!   written from; [`secure`]: the Zenoh settings of the secure profile's identities and router.
+//! - [`names`]: [`named_enum!`], enums whose variants each have one name.
+//!
+//! Flags, environment variables and configuration files are not read here but in
+//! `mobileuse-runtime`: this crate is the wire format and the bus, nothing about processes.
 //!
 //! Architecture invariant: no other crate names the codec or formats a key expression.
 
@@ -21,14 +26,14 @@ pub mod ids;
 pub mod keys;
 pub mod limits;
 pub mod messages;
+pub mod names;
 pub mod pool;
 pub mod role;
 pub mod samples;
 pub mod secure;
 
 pub use bus::{
-    Bus, BusArgs, BusConfig, BusError, BusEvent, BusFile, Mode, QueryError, Service, Subscription,
-    Watch,
+    AliveToken, Bus, BusConfig, BusError, BusEvent, Mode, QueryError, Service, Subscription, Watch,
 };
 pub use codec::{
     decode, decode_dynamic, encode, DecodeError, DynamicEnvelope, Envelope, Sender, WrongSender,

@@ -51,10 +51,10 @@ pub struct Limit {
     pub advice: &'static str,
 }
 
-const fn limit<T: Message>(name: &'static str, max_bytes: usize, advice: &'static str) -> Limit {
+const fn limit<T: Message>(max_bytes: usize, advice: &'static str) -> Limit {
     Limit {
         kind: T::KIND,
-        name,
+        name: T::NAME,
         max_bytes,
         advice,
     }
@@ -64,69 +64,39 @@ const fn limit<T: Message>(name: &'static str, max_bytes: usize, advice: &'stati
 /// payload, envelope included).
 pub const MESSAGE_LIMITS: &[Limit] = &[
     // Requests a service serves.
-    limit::<TaskRequest>("TaskRequest", 64 * KIB, "shorten the instruction"),
-    limit::<ActionRequest>(
-        "ActionRequest",
-        128 * KIB,
-        "type a long text in several actions",
-    ),
-    limit::<CaptureRequest>("CaptureRequest", 4 * KIB, "send only the settle options"),
-    limit::<FrameRequest>(
-        "FrameRequest",
-        4 * KIB,
-        "frames are named by the key; send only the format",
-    ),
+    limit::<TaskRequest>(64 * KIB, "shorten the instruction"),
+    limit::<ActionRequest>(128 * KIB, "type a long text in several actions"),
+    limit::<CaptureRequest>(4 * KIB, "send only the settle options"),
+    limit::<FrameRequest>(4 * KIB, "frames are named by the key; send only the format"),
     limit::<ActionReflectionRequest>(
-        "ActionReflectionRequest",
         256 * KIB,
         "shorten the instruction, thought or description; frames go by id",
     ),
-    limit::<TrajectoryReflectionRequest>(
-        "TrajectoryReflectionRequest",
-        MIB,
-        "send only the last few steps; frames go by id",
-    ),
+    limit::<TrajectoryReflectionRequest>(MIB, "send only the last few steps; frames go by id"),
     limit::<GlobalReflectionRequest>(
-        "GlobalReflectionRequest",
         8 * MIB,
         "shorten the steps' thoughts and descriptions; frames go by id",
     ),
-    limit::<ProgressRequest>(
-        "ProgressRequest",
-        8 * MIB,
-        "shorten the steps' thoughts and descriptions",
-    ),
-    limit::<KnowledgeQuery>("KnowledgeQuery", 64 * KIB, "shorten the instruction"),
-    limit::<ExploreRequest>("ExploreRequest", 8 * KIB, "shorten the app name"),
-    limit::<Heartbeat>("Heartbeat", 4 * KIB, "shorten the note"),
-    limit::<TaskStatusRequest>("TaskStatusRequest", 4 * KIB, "this is a bug in the caller"),
+    limit::<ProgressRequest>(8 * MIB, "shorten the steps' thoughts and descriptions"),
+    limit::<KnowledgeQuery>(64 * KIB, "shorten the instruction"),
+    limit::<ExploreRequest>(8 * KIB, "shorten the app name"),
+    limit::<Heartbeat>(4 * KIB, "shorten the note"),
+    limit::<TaskStatusRequest>(4 * KIB, "this is a bug in the caller"),
     // Replies.
-    limit::<TaskAccepted>("TaskAccepted", 4 * KIB, "this is a bug in the operator"),
-    limit::<TaskStatusReply>("TaskStatusReply", 256 * KIB, "shorten the answer or reason"),
-    limit::<ActionOutcome>("ActionOutcome", 64 * KIB, "this is a bug in the bridge"),
-    limit::<FrameMeta>("FrameMeta", 4 * KIB, "this is a bug in the bridge"),
-    limit::<Frame>(
-        "Frame",
-        64 * MIB,
-        "ask for a PNG or JPEG, or a smaller max_side",
-    ),
-    limit::<ReflectionRecord>("ReflectionRecord", 256 * KIB, "shorten the reflection"),
-    limit::<ProgressRecord>("ProgressRecord", 256 * KIB, "shorten the progress"),
-    limit::<KnowledgeReply>("KnowledgeReply", 4 * MIB, "ask for fewer items"),
-    limit::<ExploreReport>("ExploreReport", 4 * MIB, "explore in shorter runs"),
-    limit::<ServiceError>("ServiceError", 64 * KIB, "shorten the message"),
+    limit::<TaskAccepted>(4 * KIB, "this is a bug in the operator"),
+    limit::<TaskStatusReply>(256 * KIB, "shorten the answer or reason"),
+    limit::<ActionOutcome>(64 * KIB, "this is a bug in the bridge"),
+    limit::<FrameMeta>(4 * KIB, "this is a bug in the bridge"),
+    limit::<Frame>(64 * MIB, "ask for a PNG or JPEG, or a smaller max_side"),
+    limit::<ReflectionRecord>(256 * KIB, "shorten the reflection"),
+    limit::<ProgressRecord>(256 * KIB, "shorten the progress"),
+    limit::<KnowledgeReply>(4 * MIB, "ask for fewer items"),
+    limit::<ExploreReport>(4 * MIB, "explore in shorter runs"),
+    limit::<ServiceError>(64 * KIB, "shorten the message"),
     // Published (a monitor sees these).
-    limit::<TaskEvent>("TaskEvent", 256 * KIB, "shorten the answer or reason"),
-    limit::<StepRecord>(
-        "StepRecord",
-        256 * KIB,
-        "shorten the thought or description",
-    ),
-    limit::<DeviceInfo>(
-        "DeviceInfo",
-        MAX_PUBLISHED_BYTES,
-        "this phone lists too many apps",
-    ),
+    limit::<TaskEvent>(256 * KIB, "shorten the answer or reason"),
+    limit::<StepRecord>(256 * KIB, "shorten the thought or description"),
+    limit::<DeviceInfo>(MAX_PUBLISHED_BYTES, "this phone lists too many apps"),
 ];
 
 /// The limit of `kind` (the default one for a kind the table does not list).
@@ -251,18 +221,7 @@ fn chars(
     advice: &'static str,
 ) -> Result<(), LimitError> {
     // The byte limit of the message already bounds this count.
-    let got = text.chars().count();
-    if got > max {
-        return Err(LimitError::Field {
-            name,
-            field,
-            max,
-            got,
-            unit: "characters",
-            advice,
-        });
-    }
-    Ok(())
+    count(name, field, text.chars().count(), max, "characters", advice)
 }
 
 fn count(
@@ -336,9 +295,9 @@ fn frames(name: &'static str, frames: &[FrameRef]) -> Result<(), LimitError> {
 
 impl FieldLimits for TaskRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        instruction("TaskRequest", &self.instruction)?;
+        instruction(Self::NAME, &self.instruction)?;
         count(
-            "TaskRequest",
+            Self::NAME,
             "max_steps",
             self.options.max_steps as usize,
             MAX_HISTORY_STEPS,
@@ -350,49 +309,46 @@ impl FieldLimits for TaskRequest {
 
 impl FieldLimits for ActionRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        action("ActionRequest", &self.action)
+        action(Self::NAME, &self.action)
     }
 }
 
 impl FieldLimits for ActionReflectionRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        instruction("ActionReflectionRequest", &self.instruction)?;
-        action("ActionReflectionRequest", &self.action)
+        instruction(Self::NAME, &self.instruction)?;
+        action(Self::NAME, &self.action)
     }
 }
 
 impl FieldLimits for TrajectoryReflectionRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        const NAME: &str = "TrajectoryReflectionRequest";
-        instruction(NAME, &self.instruction)?;
-        steps(NAME, "recent steps", &self.recent)?;
-        frames(NAME, &self.frames)
+        instruction(Self::NAME, &self.instruction)?;
+        steps(Self::NAME, "recent steps", &self.recent)?;
+        frames(Self::NAME, &self.frames)
     }
 }
 
 impl FieldLimits for GlobalReflectionRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        const NAME: &str = "GlobalReflectionRequest";
-        instruction(NAME, &self.instruction)?;
-        steps(NAME, "history", &self.history)?;
-        frames(NAME, &self.frames)
+        instruction(Self::NAME, &self.instruction)?;
+        steps(Self::NAME, "history", &self.history)?;
+        frames(Self::NAME, &self.frames)
     }
 }
 
 impl FieldLimits for ProgressRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        const NAME: &str = "ProgressRequest";
-        instruction(NAME, &self.instruction)?;
-        steps(NAME, "history", &self.history)?;
-        action(NAME, &self.current.action)
+        instruction(Self::NAME, &self.instruction)?;
+        steps(Self::NAME, "history", &self.history)?;
+        action(Self::NAME, &self.current.action)
     }
 }
 
 impl FieldLimits for KnowledgeQuery {
     fn check_fields(&self) -> Result<(), LimitError> {
-        instruction("KnowledgeQuery", &self.instruction)?;
+        instruction(Self::NAME, &self.instruction)?;
         match &self.app {
-            Some(app) => chars("KnowledgeQuery", "app", app, MAX_NAME_CHARS, "name one app"),
+            Some(app) => chars(Self::NAME, "app", app, MAX_NAME_CHARS, "name one app"),
             None => Ok(()),
         }
     }
@@ -400,13 +356,7 @@ impl FieldLimits for KnowledgeQuery {
 
 impl FieldLimits for ExploreRequest {
     fn check_fields(&self) -> Result<(), LimitError> {
-        chars(
-            "ExploreRequest",
-            "app",
-            &self.app,
-            MAX_NAME_CHARS,
-            "name one app",
-        )
+        chars(Self::NAME, "app", &self.app, MAX_NAME_CHARS, "name one app")
     }
 }
 

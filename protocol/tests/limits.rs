@@ -3,8 +3,6 @@
 //! payload here is not even MessagePack), one at the limit is served, a field over its limit
 //! is refused after decoding, and subscriptions and watches refuse oversized samples unread.
 
-use std::future::Future;
-use std::net::TcpListener;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -15,20 +13,16 @@ use mobileuse_protocol::{
     InstanceId, KnowledgeQuery, KnowledgeReply, Mode, QueryError, Role, Sender, Service, TaskEvent,
 };
 
-const STEP: Duration = Duration::from_secs(10);
+use mobileuse_test_support::{free_port, within};
 
-async fn within<T>(what: &str, fut: impl Future<Output = T>) -> T {
-    tokio::time::timeout(STEP, fut)
-        .await
-        .unwrap_or_else(|_| panic!("{what} did not finish within {STEP:?}"))
-}
+/// The deadline of one step, in seconds.
+const STEP_S: u64 = 10;
+const STEP: Duration = Duration::from_secs(STEP_S);
 
-/// A router-mode bus serving, and a client bus of it.
-async fn buses(root: &str) -> (Bus, Bus) {
-    let port = TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .unwrap()
-        .port();
+/// A router-mode bus serving, a client bus of it, and a raw Zenoh session of the same router
+/// for putting bytes that are not an envelope.
+async fn buses(root: &str) -> (Bus, Bus, zenoh::Session) {
+    let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let config = |mode, connect: Vec<String>, listen: Vec<String>| BusConfig {
         mode,
@@ -41,6 +35,7 @@ async fn buses(root: &str) -> (Bus, Bus) {
         secure_router: None,
     };
     let server = within(
+        STEP_S,
         "router",
         Bus::open(
             &config(Mode::Router, vec![], vec![endpoint.clone()]),
@@ -51,16 +46,23 @@ async fn buses(root: &str) -> (Bus, Bus) {
     .await
     .unwrap();
     let client = within(
+        STEP_S,
         "client",
         Bus::open(
-            &config(Mode::Client, vec![endpoint], vec![]),
+            &config(Mode::Client, vec![endpoint.clone()], vec![]),
             Role::Cli,
             InstanceId::new("client").unwrap(),
         ),
     )
     .await
     .unwrap();
-    (server, client)
+    let raw = config(Mode::Client, vec![endpoint], vec![])
+        .zenoh_config()
+        .unwrap();
+    let raw = within(STEP_S, "raw session", async { zenoh::open(raw).await })
+        .await
+        .unwrap();
+    (server, client, raw)
 }
 
 /// Serves `Heartbeat` and `KnowledgeQuery` on `svc/test/...`, counting the calls that reach
@@ -100,18 +102,12 @@ async fn serve_counted(
 
 /// Sends `payload` as it is to `key` and returns the service error it gets back.
 async fn raw_query_error(
-    client: &Bus,
+    raw: &zenoh::Session,
     key: &str,
     payload: Vec<u8>,
 ) -> mobileuse_protocol::ServiceError {
-    let replies = client
-        .session()
-        .get(key)
-        .payload(payload)
-        .timeout(STEP)
-        .await
-        .unwrap();
-    let reply = within("reply", replies.recv_async()).await.unwrap();
+    let replies = raw.get(key).payload(payload).timeout(STEP).await.unwrap();
+    let reply = within(STEP_S, "reply", replies.recv_async()).await.unwrap();
     let error = reply.result().expect_err("an error reply");
     decode::<mobileuse_protocol::ServiceError>(&error.payload().to_bytes())
         .expect("a ServiceError")
@@ -145,14 +141,14 @@ fn heartbeat_of_size(bytes: usize) -> Heartbeat {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn oversized_requests_are_refused_unread_with_the_limit() {
-    let (server, client) = buses("limits-serve").await;
+    let (server, client, raw) = buses("limits-serve").await;
     let calls = Arc::new(AtomicUsize::new(0));
     let (heartbeat_key, knowledge_key, _h, _k) = serve_counted(&server, calls.clone()).await;
 
     // 20 MB that are not even MessagePack: a decoder would say "not a MobileUse envelope".
     let max = limits::max_bytes::<KnowledgeQuery>();
     let started = Instant::now();
-    let error = raw_query_error(&client, &knowledge_key, vec![0xc1; 20 * 1024 * 1024]).await;
+    let error = raw_query_error(&raw, &knowledge_key, vec![0xc1; 20 * 1024 * 1024]).await;
     assert_eq!(error.code, ErrorCode::BadRequest);
     assert_eq!(
         error.message,
@@ -169,7 +165,7 @@ async fn oversized_requests_are_refused_unread_with_the_limit() {
 
     // One byte over a Heartbeat's limit, garbage again: the limit, not a decode error.
     let max = limits::max_bytes::<Heartbeat>();
-    let error = raw_query_error(&client, &heartbeat_key, vec![0xc1; max + 1]).await;
+    let error = raw_query_error(&raw, &heartbeat_key, vec![0xc1; max + 1]).await;
     assert_eq!(error.code, ErrorCode::BadRequest);
     assert!(
         error
@@ -179,7 +175,7 @@ async fn oversized_requests_are_refused_unread_with_the_limit() {
         error.message
     );
     // At the limit, garbage is read, and found not to be an envelope.
-    let error = raw_query_error(&client, &heartbeat_key, vec![0xc1; max]).await;
+    let error = raw_query_error(&raw, &heartbeat_key, vec![0xc1; max]).await;
     assert!(
         error.message.contains("not a MobileUse envelope"),
         "{}",
@@ -194,6 +190,7 @@ async fn oversized_requests_are_refused_unread_with_the_limit() {
     // A real message exactly at the limit is served; one byte more is refused.
     let at_limit = heartbeat_of_size(max);
     let echoed = within(
+        STEP_S,
         "query at the limit",
         client.query::<Heartbeat, Heartbeat>(&heartbeat_key, at_limit.clone(), STEP),
     )
@@ -202,6 +199,7 @@ async fn oversized_requests_are_refused_unread_with_the_limit() {
     assert_eq!(echoed.body.note, at_limit.note.len().to_string());
     let over = heartbeat_of_size(max + 1);
     match within(
+        STEP_S,
         "query over the limit",
         client.query::<Heartbeat, Heartbeat>(&heartbeat_key, over, STEP),
     )
@@ -222,7 +220,7 @@ async fn oversized_requests_are_refused_unread_with_the_limit() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_field_over_its_limit_is_refused_after_decoding() {
-    let (server, client) = buses("limits-fields").await;
+    let (server, client, _raw) = buses("limits-fields").await;
     let calls = Arc::new(AtomicUsize::new(0));
     let (_, knowledge_key, _h, _k) = serve_counted(&server, calls.clone()).await;
     let query = |n: usize| KnowledgeQuery {
@@ -231,6 +229,7 @@ async fn a_field_over_its_limit_is_refused_after_decoding() {
         limit: 5,
     };
     within(
+        STEP_S,
         "query at the field limit",
         client.query::<KnowledgeQuery, KnowledgeReply>(
             &knowledge_key,
@@ -241,6 +240,7 @@ async fn a_field_over_its_limit_is_refused_after_decoding() {
     .await
     .expect("an instruction at the limit is served");
     let refused = within(
+        STEP_S,
         "query over the field limit",
         client.query::<KnowledgeQuery, KnowledgeReply>(
             &knowledge_key,
@@ -268,7 +268,7 @@ async fn a_field_over_its_limit_is_refused_after_decoding() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn subscriptions_and_watches_refuse_oversized_samples_unread() {
-    let (server, client) = buses("limits-sub").await;
+    let (server, client, raw) = buses("limits-sub").await;
     let key = server.keys().all_task_events();
     let subscription = client.subscribe::<TaskEvent>(&key).await.unwrap();
     let watch = client.watch(&key).await.unwrap();
@@ -278,14 +278,15 @@ async fn subscriptions_and_watches_refuse_oversized_samples_unread() {
     assert!(max < MAX_PUBLISHED_BYTES);
     // Over a TaskEvent's limit, under what a watch accepts; then over both.
     for size in [max + 1, MAX_PUBLISHED_BYTES + 1] {
-        server
-            .session()
-            .put(&put_key, vec![0xc1u8; size])
+        raw.put(&put_key, vec![0xc1u8; size])
+            .congestion_control(zenoh::qos::CongestionControl::Block)
             .await
             .unwrap();
     }
     for size in [max + 1, MAX_PUBLISHED_BYTES + 1] {
-        let (_, message) = within("subscription", subscription.recv()).await.unwrap();
+        let (_, message) = within(STEP_S, "subscription", subscription.recv())
+            .await
+            .unwrap();
         match message {
             Err(DecodeError::TooLarge(e)) => {
                 assert!(e.to_string().contains(&format!("got {size}")), "{e}")
@@ -296,7 +297,8 @@ async fn subscriptions_and_watches_refuse_oversized_samples_unread() {
     // The watch reads the first (and finds garbage), but not the second.
     let mut seen = Vec::new();
     while seen.len() < 2 {
-        if let Some(BusEvent::Message { message, .. }) = within("watch", watch.recv()).await {
+        if let Some(BusEvent::Message { message, .. }) = within(STEP_S, "watch", watch.recv()).await
+        {
             seen.push(message);
         }
     }

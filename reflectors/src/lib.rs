@@ -28,15 +28,16 @@ pub mod reflect;
 pub mod text;
 pub mod verdict;
 
+use std::future::Future;
 use std::sync::Arc;
 
 use mobileuse_model::{ModelArgs, ModelClient, ModelConfig, HOW_TO_CONFIGURE};
 use mobileuse_protocol::{
-    ActionReflectionRequest, Bus, ErrorCode, GlobalReflectionRequest, ReflectionLevel,
+    ActionReflectionRequest, Bus, ErrorCode, GlobalReflectionRequest, ReflectionLevel, Role,
     ServiceError, TrajectoryReflectionRequest,
 };
 use mobileuse_runtime::shutdown::Shutdown;
-use mobileuse_runtime::Common;
+use mobileuse_runtime::{Common, RoleArgs};
 use serde::Deserialize;
 use tracing::{info, warn};
 
@@ -91,24 +92,32 @@ pub struct ReflectorConfig {
     pub frame_timeout_ms: u64,
 }
 
-impl ReflectorArgs {
-    pub fn resolve(&self, common: &Common) -> anyhow::Result<ReflectorConfig> {
-        let file: ReflectorFile = common.file.section(self.role.table())?;
+/// `mobileuse-reflector`; `--print-config` masks the API key (`ModelConfig`'s Debug).
+impl RoleArgs for ReflectorArgs {
+    type Config = ReflectorConfig;
+    const ABOUT: &'static str =
+        "Runs one reflector (action, trajectory or global) on the MobileUse bus.";
+
+    fn role(&self) -> Role {
+        self.role.level().role()
+    }
+
+    fn resolve(&self, common: &Common) -> anyhow::Result<ReflectorConfig> {
+        let file: ReflectorFile = common.file.section(self.table())?;
         Ok(ReflectorConfig {
             kind: self.role,
             model: self.model.resolve(file.model),
             frame_timeout_ms: file.frame_timeout_ms.unwrap_or(10_000),
         })
     }
-}
 
-/// `--print-config` of a reflector (the API key masked by `ModelConfig`'s Debug).
-pub fn print_config(common: &Common, config: &ReflectorConfig) -> String {
-    format!(
-        "{}\n[{}]\n{config:#?}",
-        mobileuse_runtime::print_common(common, &()),
-        config.kind.table()
-    )
+    fn run(
+        config: ReflectorConfig,
+        bus: Bus,
+        shutdown: Shutdown,
+    ) -> impl Future<Output = anyhow::Result<()>> {
+        run(config, bus, shutdown)
+    }
 }
 
 /// The reply to every request while no model is configured.

@@ -1,25 +1,5 @@
-use clap::Parser;
-use mobileuse_reflectors::ReflectorArgs;
+//! `mobileuse-reflector`: one reflector (action, trajectory or global) as a process of its own.
 
-/// Runs one reflector (action, trajectory or global) on the MobileUse bus.
-#[derive(Debug, Parser)]
-#[command(version)]
-struct Args {
-    #[command(flatten)]
-    reflector: ReflectorArgs,
-    #[command(flatten)]
-    common: mobileuse_runtime::CommonArgs,
-}
-
-#[tokio::main(flavor = "multi_thread")]
-async fn main() -> anyhow::Result<()> {
-    let args = Args::parse();
-    mobileuse_runtime::start(
-        args.reflector.role.level().role(),
-        &args.common,
-        |common| args.reflector.resolve(common),
-        mobileuse_reflectors::print_config,
-        mobileuse_reflectors::run,
-    )
-    .await
+fn main() -> anyhow::Result<()> {
+    mobileuse_runtime::role_main::<mobileuse_reflectors::ReflectorArgs>()
 }

@@ -1,138 +1,33 @@
-//! What every MobileUse process shares, so each `main.rs` is a few lines:
+//! What every MobileUse process shares, so each `main.rs` is a line:
 //!
 //! - [`CommonArgs`]: the flags every process takes (bus flags, `--instance`, `--config`,
-//!   `--log-json`, `--print-config`) and the TOML file behind them.
+//!   `--log-json`, `--print-config`) and the TOML file behind them ([`config`]).
+//! - [`BusArgs`]: the bus flags and the `[bus]` table, resolved into the protocol's
+//!   `BusConfig` ([`bus_args`]); [`secure`]: the secure profile's files on disk.
 //! - [`telemetry::init`]: the one tracing setup.
 //! - [`shutdown::Shutdown`]: SIGTERM/Ctrl-C read on a thread of its own; a second signal
 //!   exits at once, and a role process exits within [`EXIT_GRACE`] of the first.
 //! - [`process`]: signals for child processes (used by `mobileuse up` and the tests).
 //! - [`start`]: the shared start of a role process: trace, resolve, open the bus, declare
-//!   liveliness, then hand over to the role's `run`.
+//!   liveliness, then hand over to the role's `run`; [`role_main`] is a role's whole `main`.
 
+pub mod bus_args;
+pub mod config;
 pub mod process;
+pub mod role_main;
+pub mod secure;
 pub mod shutdown;
 pub mod telemetry;
 
 use std::future::Future;
-use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use mobileuse_protocol::{Bus, BusArgs, BusConfig, BusFile, InstanceId, Role};
-use serde::de::DeserializeOwned;
+use mobileuse_protocol::{Bus, Role};
 use tracing::info;
 
-/// Flags every process takes.
-#[derive(Debug, Clone, clap::Args)]
-pub struct CommonArgs {
-    #[command(flatten)]
-    pub bus: BusArgs,
-    /// This instance's name on the bus [default: the role, host and process id].
-    #[arg(long, env = "MOBILEUSE_INSTANCE")]
-    pub instance: Option<String>,
-    /// TOML configuration file (a `[bus]` table and one table per role).
-    #[arg(long, env = "MOBILEUSE_CONFIG")]
-    pub config: Option<PathBuf>,
-    /// Log JSON lines instead of text.
-    #[arg(long, env = "MOBILEUSE_LOG_JSON")]
-    pub log_json: bool,
-    /// Print the resolved configuration (secrets masked) and exit.
-    #[arg(long)]
-    pub print_config: bool,
-}
-
-/// The parsed TOML file: the bus table plus whatever the role reads from its own table.
-#[derive(Debug, Clone, Default)]
-pub struct ConfigFile {
-    pub path: Option<PathBuf>,
-    pub bus: Option<BusFile>,
-    pub table: toml::Table,
-}
-
-impl ConfigFile {
-    pub fn load(path: &Path) -> anyhow::Result<ConfigFile> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config file {}", path.display()))?;
-        let mut table: toml::Table = text
-            .parse()
-            .with_context(|| format!("{} is not valid TOML", path.display()))?;
-        let bus = match table.remove("bus") {
-            Some(value) => Some(
-                value
-                    .try_into::<BusFile>()
-                    .with_context(|| format!("[bus] table of {}", path.display()))?,
-            ),
-            None => None,
-        };
-        Ok(ConfigFile {
-            path: Some(path.to_owned()),
-            bus,
-            table,
-        })
-    }
-
-    /// The role's own table (e.g. `[operator]`), or the type's defaults when absent.
-    pub fn section<T: DeserializeOwned + Default>(&self, name: &str) -> anyhow::Result<T> {
-        match self.table.get(name) {
-            Some(value) => value.clone().try_into().with_context(|| {
-                format!(
-                    "[{name}] table of {}",
-                    self.path
-                        .as_deref()
-                        .unwrap_or(Path::new("config"))
-                        .display()
-                )
-            }),
-            None => Ok(T::default()),
-        }
-    }
-}
-
-/// What [`CommonArgs`] resolve to.
-#[derive(Debug, Clone)]
-pub struct Common {
-    pub role: Role,
-    pub instance: InstanceId,
-    pub bus: BusConfig,
-    pub file: ConfigFile,
-    pub print_config: bool,
-}
-
-impl CommonArgs {
-    pub fn resolve(&self, role: Role) -> anyhow::Result<Common> {
-        let file = match &self.config {
-            Some(path) => ConfigFile::load(path)?,
-            None => ConfigFile::default(),
-        };
-        let bus = self.bus.resolve(file.bus.as_ref());
-        let instance = match &self.instance {
-            Some(name) => {
-                InstanceId::new(name.clone()).with_context(|| format!("--instance {name:?}"))?
-            }
-            None => default_instance(role),
-        };
-        Ok(Common {
-            role,
-            instance,
-            bus,
-            file,
-            print_config: self.print_config,
-        })
-    }
-}
-
-/// `{role}-{host}-{pid}`, with the host reduced to the id alphabet.
-pub fn default_instance(role: Role) -> InstanceId {
-    let host = std::fs::read_to_string("/etc/hostname")
-        .unwrap_or_default()
-        .trim()
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
-        .take(32)
-        .collect::<String>();
-    let host = if host.is_empty() { "host".into() } else { host };
-    InstanceId::new(format!("{}-{host}-{}", role.as_str(), std::process::id()))
-        .unwrap_or_else(|_| InstanceId::random())
-}
+pub use bus_args::{BusArgs, BusFile};
+pub use config::{default_instance, print_common, Common, CommonArgs, ConfigFile};
+pub use role_main::{role_main, RoleArgs};
 
 /// How long after SIGTERM a role process may take to stop: work still running then (a
 /// blocking task the runtime would wait for) is abandoned. Under the 2 s every binary
@@ -144,15 +39,16 @@ pub const EXIT_GRACE: std::time::Duration = std::time::Duration::from_millis(150
 /// The process exits within [`EXIT_GRACE`] of SIGTERM, whatever `run` still has in hand.
 /// `resolve_role` turns the common settings into the role's own config; `print` renders that
 /// config for `--print-config` (secrets masked).
-pub async fn start<C, R, F, Fut>(
+pub async fn start<C, R, P, F, Fut>(
     role: Role,
     args: &CommonArgs,
     resolve_role: R,
-    print: fn(&Common, &C) -> String,
+    print: P,
     run: F,
 ) -> anyhow::Result<()>
 where
     R: FnOnce(&Common) -> anyhow::Result<C>,
+    P: FnOnce(&Common, &C) -> String,
     F: FnOnce(C, Bus, shutdown::Shutdown) -> Fut,
     Fut: Future<Output = anyhow::Result<()>>,
 {
@@ -172,24 +68,14 @@ where
             return Ok(());
         }
     };
-    let _alive = bus
+    let alive = bus
         .declare_alive()
         .await
         .context("cannot declare liveliness token")?;
     info!(%role, instance = %common.instance, "alive");
     let result = run(config, bus.clone(), shutdown).await;
-    drop(_alive);
-    let _ = tokio::time::timeout(std::time::Duration::from_secs(1), bus.session().close()).await;
+    drop(alive);
+    bus.close().await;
     info!(%role, instance = %common.instance, "stopped");
     result
-}
-
-/// `--print-config` for roles whose only settings are the common ones.
-pub fn print_common(common: &Common, _: &()) -> String {
-    format!(
-        "role = {:?}\ninstance = {:?}\n\n[bus]\n{}",
-        common.role.as_str(),
-        common.instance.as_str(),
-        toml::to_string(&common.bus).unwrap_or_default()
-    )
 }

@@ -1,11 +1,11 @@
 //! End-to-end tests through the real `adb` binary: a private adb server per test (`-P PORT`),
 //! a simulated phone on an ephemeral port, and only what a user of adb would do.
 
-use std::net::TcpListener as StdListener;
 use std::process::Output;
 use std::time::Duration;
 
 use base64::Engine as _;
+use mobileuse_test_support::{child_env, free_port, TempDir};
 use simphone::{PhoneConfig, SimPhone, SimPhoneConfig};
 use tokio::process::Command;
 use tokio::time::timeout;
@@ -19,15 +19,11 @@ fn adb_on_path() -> std::path::PathBuf {
     })
 }
 
-fn free_port() -> u16 {
-    let l = StdListener::bind("127.0.0.1:0").expect("bind an ephemeral port");
-    l.local_addr().expect("local addr").port()
-}
-
-/// A private adb server, killed on drop.
+/// A private adb server with a home and a clean environment of its own, killed on drop.
 struct Adb {
     bin: std::path::PathBuf,
     port: u16,
+    home: TempDir,
 }
 
 impl Adb {
@@ -42,6 +38,7 @@ impl Adb {
             let adb = Self {
                 bin: bin.clone(),
                 port: free_port(),
+                home: TempDir::new("simphone-adb"),
             };
             let out = adb.run(&["start-server"]).await;
             if out.status.success() {
@@ -52,12 +49,20 @@ impl Adb {
         panic!("adb start-server failed three times: {last_error}");
     }
 
-    async fn run(&self, args: &[&str]) -> Output {
-        let port = self.port.to_string();
+    /// `adb -P PORT` with only `PATH`, `RUST_LOG`, a home in this test's folder and the port.
+    fn command(&self) -> Command {
         let mut cmd = Command::new(&self.bin);
-        cmd.arg("-P")
-            .arg(&port)
-            .args(args)
+        cmd.env_clear()
+            .envs(child_env(self.home.path()))
+            .env("ANDROID_ADB_SERVER_PORT", self.port.to_string())
+            .arg("-P")
+            .arg(self.port.to_string());
+        cmd
+    }
+
+    async fn run(&self, args: &[&str]) -> Output {
+        let mut cmd = self.command();
+        cmd.args(args)
             .kill_on_drop(true)
             .stdin(std::process::Stdio::null());
         timeout(STEP, cmd.output())
@@ -69,11 +74,8 @@ impl Adb {
     /// `adb ARGS` with `input` on its standard input (a pipe, so no remote terminal).
     async fn run_with_stdin(&self, args: &[&str], input: &[u8]) -> Output {
         use tokio::io::AsyncWriteExt as _;
-        let mut cmd = Command::new(&self.bin);
-        cmd.arg("-P")
-            .arg(self.port.to_string())
-            .args(args)
-            .kill_on_drop(true);
+        let mut cmd = self.command();
+        cmd.args(args).kill_on_drop(true);
         cmd.stdin(std::process::Stdio::piped())
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped());
@@ -128,6 +130,8 @@ impl Adb {
 impl Drop for Adb {
     fn drop(&mut self) {
         let _ = std::process::Command::new(&self.bin)
+            .env_clear()
+            .envs(child_env(self.home.path()))
             .arg("-P")
             .arg(self.port.to_string())
             .arg("kill-server")

@@ -5,6 +5,8 @@
 //!   `127.0.0.1:0` that answers each role from a [`Script`] and records every request.
 //! - [`script`]: the script types and their JSON file format.
 //! - [`tokens`]: realistic token splitting and per-token log-probabilities for replies.
+//! - [`wait`]: [`within`], a deadline on an await; [`ports`]: [`free_port`];
+//!   [`env`]: [`child_env`], the clean environment of a child process; [`dirs`]: [`TempDir`].
 //! - `src/bin/scripted_model.rs`: `mobileuse-scripted-model --script FILE --listen ADDR`,
 //!   the same server as a process (prints the bound address as its first stdout line).
 //!
@@ -33,10 +35,18 @@
 //! }
 //! ```
 
+pub mod dirs;
+pub mod env;
+pub mod ports;
 pub mod script;
 pub mod server;
 pub mod tokens;
+pub mod wait;
 
+pub use dirs::TempDir;
+pub use env::child_env;
+pub use ports::free_port;
 pub use script::{Exhausted, LogprobSpec, Script, ScriptEntry};
 pub use server::{role_marker, RecordedRequest, RoleReport, ScriptedModel, DEFAULT_ROLE};
 pub use tokens::{scripted_logprobs, split_tokens};
+pub use wait::within;

@@ -1,20 +1,14 @@
 //! The scripted server in-process and as the `mobileuse-scripted-model` binary, spoken to
 //! with plain HTTP/1.1 over TCP.
 
-use std::future::Future;
 use std::process::Stdio;
-use std::time::Duration;
 
-use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
+use mobileuse_test_support::{
+    child_env, within, Exhausted, Script, ScriptEntry, ScriptedModel, TempDir,
+};
 use serde_json::{json, Value};
 use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::TcpStream;
-
-async fn within<F: Future>(fut: F) -> F::Output {
-    tokio::time::timeout(Duration::from_secs(30), fut)
-        .await
-        .expect("the test timed out")
-}
 
 /// One HTTP/1.1 request with `Connection: close`; returns the status and the body.
 async fn http(addr: &str, method: &str, path: &str, body: Option<&Value>) -> (u16, String) {
@@ -56,14 +50,20 @@ async fn answers_the_marked_role_with_logprobs_and_reports_usage() {
         "action_reflector",
         vec![ScriptEntry::reply(REPLY).with_action_logprob(-2.5)],
     );
-    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let server = within(30, "the step", ScriptedModel::start(script))
+        .await
+        .unwrap();
     let addr = server.addr().to_string();
-    let (status, body) = within(http(
-        &addr,
-        "POST",
-        "/v1/chat/completions",
-        Some(&chat_body("Role: action_reflector\nCheck this.")),
-    ))
+    let (status, body) = within(
+        30,
+        "the step",
+        http(
+            &addr,
+            "POST",
+            "/v1/chat/completions",
+            Some(&chat_body("Role: action_reflector\nCheck this.")),
+        ),
+    )
     .await;
     assert_eq!(status, 200, "{body}");
     let v: Value = serde_json::from_str(&body).unwrap();
@@ -83,12 +83,16 @@ async fn answers_the_marked_role_with_logprobs_and_reports_usage() {
     assert!(v["usage"]["prompt_tokens"].as_u64().unwrap() > 0);
 
     // Exhausted: a clear 410 naming the role.
-    let (status, body) = within(http(
-        &addr,
-        "POST",
-        "/v1/chat/completions",
-        Some(&chat_body("Role: action_reflector\nAgain.")),
-    ))
+    let (status, body) = within(
+        30,
+        "the step",
+        http(
+            &addr,
+            "POST",
+            "/v1/chat/completions",
+            Some(&chat_body("Role: action_reflector\nAgain.")),
+        ),
+    )
     .await;
     assert_eq!(status, 410);
     assert!(body.contains("action_reflector"), "{body}");
@@ -105,16 +109,17 @@ async fn repeat_last_keeps_answering() {
         vec![ScriptEntry::reply("a"), ScriptEntry::reply("b")],
     );
     script.when_exhausted = Exhausted::RepeatLast;
-    let server = within(ScriptedModel::start(script)).await.unwrap();
+    let server = within(30, "the step", ScriptedModel::start(script))
+        .await
+        .unwrap();
     let addr = server.addr().to_string();
     let mut texts = Vec::new();
     for _ in 0..3 {
-        let (_, body) = within(http(
-            &addr,
-            "POST",
-            "/v1/chat/completions",
-            Some(&chat_body("x")),
-        ))
+        let (_, body) = within(
+            30,
+            "the step",
+            http(&addr, "POST", "/v1/chat/completions", Some(&chat_body("x"))),
+        )
         .await;
         let v: Value = serde_json::from_str(&body).unwrap();
         texts.push(
@@ -146,7 +151,10 @@ async fn the_binary_serves_a_script_file() {
         "models": ["m"]
     });
     std::fs::write(&path, script.to_string()).unwrap();
+    let home = TempDir::new("scripted-model");
     let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_mobileuse-scripted-model"))
+        .env_clear()
+        .envs(child_env(home.path()))
         .arg("--script")
         .arg(&path)
         .arg("--listen")
@@ -158,29 +166,41 @@ async fn the_binary_serves_a_script_file() {
         .unwrap();
     let stdout = child.stdout.take().unwrap();
     let mut lines = BufReader::new(stdout).lines();
-    let addr = within(lines.next_line()).await.unwrap().unwrap();
+    let addr = within(30, "the step", lines.next_line())
+        .await
+        .unwrap()
+        .unwrap();
     assert!(addr.starts_with("127.0.0.1:"), "{addr}");
 
-    let (status, body) = within(http(&addr, "GET", "/v1/models", None)).await;
+    let (status, body) = within(30, "the step", http(&addr, "GET", "/v1/models", None)).await;
     assert_eq!(status, 200);
     assert!(body.contains("\"m\""), "{body}");
-    let (status, body) = within(http(
-        &addr,
-        "POST",
-        "/v1/chat/completions",
-        Some(&chat_body("Role: operator\ngo")),
-    ))
+    let (status, body) = within(
+        30,
+        "the step",
+        http(
+            &addr,
+            "POST",
+            "/v1/chat/completions",
+            Some(&chat_body("Role: operator\ngo")),
+        ),
+    )
     .await;
     assert_eq!(status, 200, "{body}");
     let v: Value = serde_json::from_str(&body).unwrap();
     assert!(v["choices"][0]["logprobs"].is_null());
-    let (status, body) = within(http(&addr, "GET", "/scripted/requests", None)).await;
+    let (status, body) = within(
+        30,
+        "the step",
+        http(&addr, "GET", "/scripted/requests", None),
+    )
+    .await;
     assert_eq!(status, 200);
     let recorded: Value = serde_json::from_str(&body).unwrap();
     assert_eq!(recorded[0]["role"], "operator");
     assert_eq!(recorded[0]["entry"], 0);
 
     child.start_kill().unwrap();
-    within(child.wait()).await.unwrap();
+    within(30, "the step", child.wait()).await.unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }

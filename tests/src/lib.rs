@@ -5,22 +5,42 @@
 //! `target/debug`). `cargo test` builds a crate's executable only for that crate's own
 //! integration tests, so `cargo build --workspace` must run first (the README's test command
 //! does).
+//!
+//! **Isolation:** every child starts with a clean environment ([`child_env`]): `PATH`,
+//! `RUST_LOG` if set, a home of its own under the temporary folder (`HOME` and the XDG
+//! folders, so a default journal or knowledge store lands there and is removed with it), the
+//! adb server port of the test ([`test_adb_port`]), and what the test sets. Nothing of the
+//! developer's shell (`MOBILEUSE_*`), journals, knowledge store or adb server reaches a test.
 
-use std::net::TcpListener;
+use std::ffi::OsString;
 use std::path::PathBuf;
 use std::process::Stdio;
+use std::sync::OnceLock;
 use std::time::Duration;
 
 use mobileuse_protocol::{Bus, BusConfig, InstanceId, Mode, Role};
+pub use mobileuse_test_support::{child_env, free_port, within, TempDir};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::{Child, Command};
 
-/// A loopback TCP port that was free a moment ago.
-pub fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("no free loopback port")
+/// The adb server port the children of this test are given (`ANDROID_ADB_SERVER_PORT`, and
+/// `MOBILEUSE_ADB_SERVER` for a device bridge that is not told `--adb-server`): a port of its
+/// own, where no server runs unless the test starts one, never a developer's 5037.
+pub fn test_adb_port() -> u16 {
+    static PORT: OnceLock<u16> = OnceLock::new();
+    *PORT.get_or_init(free_port)
+}
+
+/// The whole environment of a child whose home is `home`: [`child_env`] and the test's adb
+/// server port.
+pub fn isolated_env(home: &std::path::Path, adb_port: u16) -> Vec<(&'static str, OsString)> {
+    let mut env = child_env(home);
+    env.push(("ANDROID_ADB_SERVER_PORT", adb_port.to_string().into()));
+    env.push((
+        "MOBILEUSE_ADB_SERVER",
+        format!("127.0.0.1:{adb_port}").into(),
+    ));
+    env
 }
 
 /// The workspace's `target/debug` (or whatever profile built this test).
@@ -130,18 +150,13 @@ pub fn spawn_operator(router: &Router, model_url: &str, journal: &std::path::Pat
     )
 }
 
-/// Awaits `future` for at most `seconds`, panicking with `what` when it takes longer.
-pub async fn within<F: std::future::Future>(seconds: u64, what: &str, future: F) -> F::Output {
-    tokio::time::timeout(Duration::from_secs(seconds), future)
-        .await
-        .unwrap_or_else(|_| panic!("{what} did not finish within {seconds} s"))
-}
-
 /// A child process that is killed when dropped, with its output collected line by line.
 pub struct Proc {
     pub name: String,
     pub child: Child,
     pub lines: tokio::sync::mpsc::UnboundedReceiver<String>,
+    /// The child's home (removed after the child is killed: fields drop in order).
+    pub home: TempDir,
 }
 
 impl Proc {
@@ -151,11 +166,15 @@ impl Proc {
         Proc::spawn_with_env(binary, args, &[])
     }
 
-    /// Like [`Proc::spawn`], with these environment variables set for the child.
+    /// Like [`Proc::spawn`], with these environment variables set for the child (over the
+    /// clean environment every child gets, see the crate's doc).
     pub fn spawn_with_env(binary: &str, args: &[&str], env: &[(&str, &str)]) -> Proc {
+        let home = TempDir::new(&format!("home-{binary}"));
         let mut command = Command::new(bin(binary));
         command
             .args(args)
+            .env_clear()
+            .envs(isolated_env(home.path(), test_adb_port()))
             .envs(env.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -189,7 +208,12 @@ impl Proc {
                 }
             });
         }
-        Proc { name, child, lines }
+        Proc {
+            name,
+            child,
+            lines,
+            home,
+        }
     }
 
     pub fn pid(&self) -> u32 {
@@ -265,19 +289,24 @@ pub fn is_running(pid: u32) -> bool {
         .unwrap_or(false)
 }
 
-/// A private adb server on a fresh port, killed when dropped, so tests never share one.
+/// A private adb server on a fresh port, with a home of its own, killed when dropped, so
+/// tests never share one.
 pub struct AdbServer {
     pub port: u16,
+    home: TempDir,
 }
 
 impl AdbServer {
     pub async fn start() -> AdbServer {
-        let port = free_port();
+        let server = AdbServer {
+            port: free_port(),
+            home: TempDir::new("adb"),
+        };
         let status = within(
             30,
             "adb start-server",
-            Command::new("adb")
-                .args(["-P", &port.to_string(), "start-server"])
+            server
+                .adb(&["start-server"])
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
                 .status(),
@@ -285,7 +314,18 @@ impl AdbServer {
         .await
         .expect("`adb` is not installed: run `deploy/setup-dev.sh` (it installs Debian's adb)");
         assert!(status.success(), "adb start-server failed");
-        AdbServer { port }
+        server
+    }
+
+    /// `adb -P PORT ARGS` with a clean environment.
+    fn adb(&self, args: &[&str]) -> Command {
+        let mut command = Command::new("adb");
+        command
+            .env_clear()
+            .envs(isolated_env(self.home.path(), self.port))
+            .args(["-P", &self.port.to_string()])
+            .args(args);
+        command
     }
 
     pub fn address(&self) -> String {
@@ -297,9 +337,7 @@ impl AdbServer {
         let out = within(
             30,
             "adb shell",
-            Command::new("adb")
-                .args(["-P", &self.port.to_string(), "-s", serial, "shell", command])
-                .output(),
+            self.adb(&["-s", serial, "shell", command]).output(),
         )
         .await
         .expect("adb runs");
@@ -310,6 +348,8 @@ impl AdbServer {
 impl Drop for AdbServer {
     fn drop(&mut self) {
         let _ = std::process::Command::new("adb")
+            .env_clear()
+            .envs(isolated_env(self.home.path(), self.port))
             .args(["-P", &self.port.to_string(), "kill-server"])
             .stdout(Stdio::null())
             .stderr(Stdio::null())

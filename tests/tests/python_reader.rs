@@ -6,8 +6,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use mobileuse_e2e::{within, Router};
-use mobileuse_protocol::{decode_dynamic, samples, Role};
+use mobileuse_e2e::{client_config, within, Router};
+use mobileuse_protocol::{decode_dynamic, samples};
+use mobileuse_test_support::{child_env, TempDir};
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::process::Command;
 
@@ -26,7 +27,10 @@ async fn python_reads_every_kind_by_field_name() {
     let router = Router::start().await;
     let samples = samples::all();
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/reader.py");
+    let home = TempDir::new("python-reader");
     let mut child = Command::new(venv_python())
+        .env_clear()
+        .envs(child_env(home.path()))
         .arg(script)
         .args([&router.endpoint, "wire/**", &samples.len().to_string()])
         .stdout(std::process::Stdio::piped())
@@ -39,13 +43,18 @@ async fn python_reads_every_kind_by_field_name() {
         .unwrap();
     assert_eq!(ready.as_deref(), Some("ready"));
 
-    // Publish under a test root so the samples' own keys stay distinct and valid.
-    let publisher = router.client(Role::Test, "publisher").await;
+    // Publish under a test root so the samples' own keys stay distinct and valid. The
+    // samples are encoded already: a raw Zenoh session puts their bytes as they are.
+    let raw = client_config(&router.endpoint)
+        .zenoh_config()
+        .expect("a Zenoh config");
+    let publisher = within(10, "raw session", async { zenoh::open(raw).await })
+        .await
+        .expect("a raw session");
     tokio::time::sleep(Duration::from_millis(300)).await; // subscription propagation
     for (i, sample) in samples.iter().enumerate() {
         let key = format!("wire/{i}/{}", sample.key.replace("mobileuse/", ""));
         publisher
-            .session()
             .put(key, sample.bytes.clone())
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .await

@@ -6,11 +6,14 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use mobileuse_e2e::{bin, free_port, wait_for_device, within, AdbServer, Proc};
-use mobileuse_protocol::{
-    Action, ActionOutcome, ActionRequest, Bus, BusArgs, DeviceSerial, InstanceId, Role,
-    StepExecution, StepRecord, TaskCounters, TaskEvent, TaskEventKind, TaskOutcome, TaskResult,
+use mobileuse_e2e::{
+    bin, free_port, isolated_env, test_adb_port, wait_for_device, within, AdbServer, Proc, TempDir,
 };
+use mobileuse_protocol::{
+    Action, ActionOutcome, ActionRequest, Bus, DeviceSerial, InstanceId, Role, StepExecution,
+    StepRecord, TaskCounters, TaskEvent, TaskEventKind, TaskOutcome, TaskResult,
+};
+use mobileuse_runtime::BusArgs;
 use mobileuse_test_support::{Script, ScriptedModel};
 
 const INSTRUCTION: &str = "Create a note titled Groceries with milk and eggs";
@@ -30,7 +33,8 @@ async fn open_as(dir: &Path, name: &str, role: Role) -> Bus {
         identity: Some(identity(dir, name)),
         ..BusArgs::default()
     }
-    .resolve(None);
+    .resolve(None)
+    .unwrap_or_else(|e| panic!("identity {name}: {e}"));
     within(
         20,
         "a secure client",
@@ -52,7 +56,10 @@ async fn phone_state(adb: &AdbServer, serial: &str) -> serde_json::Value {
 
 /// `mobileuse secure init DIR --port PORT`, which must succeed.
 fn secure_init(dir: &Path, port: u16) -> std::process::Output {
+    let home = TempDir::new("secure-init");
     let init = std::process::Command::new(bin("mobileuse"))
+        .env_clear()
+        .envs(isolated_env(home.path(), test_adb_port()))
         .args(["secure", "init"])
         .arg(dir)
         .args(["--port", &port.to_string()])
@@ -260,10 +267,13 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
 
     // Neither the monitor nor a reflector may act; the phone stays as it is.
     let before = phone_state(&adb, &serial).await;
+    let home = TempDir::new("monitor-act");
     let act = within(
         30,
         "monitor's act",
         tokio::process::Command::new(bin("mobileuse"))
+            .env_clear()
+            .envs(isolated_env(home.path(), test_adb_port()))
             .args(["--identity", identity(&dir, "monitor").to_str().unwrap()])
             .args([
                 "act",

@@ -2,8 +2,6 @@
 //! loopback and a bridge serving the phones. Every wait is bounded.
 #![allow(dead_code)]
 
-use std::future::Future;
-use std::net::TcpListener;
 use std::process::Command;
 use std::time::Duration;
 
@@ -14,25 +12,18 @@ use mobileuse_protocol::{
     Frame, FrameRequest, Heartbeat, ImageFormat, InstanceId, Mode, Role, SettleOptions,
 };
 use mobileuse_runtime::shutdown::Shutdown;
+use mobileuse_test_support::{child_env, TempDir};
+pub use mobileuse_test_support::{free_port, within};
 use simphone::{SimPhone, SimPhoneConfig};
 
-pub const STEP: Duration = Duration::from_secs(30);
+/// The deadline of one step of a test, in seconds.
+pub const STEP_S: u64 = 30;
+pub const STEP: Duration = Duration::from_secs(STEP_S);
 
-pub async fn within<T>(what: &str, limit: Duration, fut: impl Future<Output = T>) -> T {
-    match tokio::time::timeout(limit, fut).await {
-        Ok(v) => v,
-        Err(_) => panic!("{what} did not finish within {limit:?}"),
-    }
-}
-
-pub fn free_port() -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
-    listener.local_addr().expect("addr").port()
-}
-
-/// A private adb server on its own port, killed on drop.
+/// A private adb server on its own port, with a home of its own, killed on drop.
 pub struct AdbServer {
     pub port: u16,
+    home: TempDir,
 }
 
 impl AdbServer {
@@ -44,14 +35,29 @@ impl AdbServer {
                 break p;
             }
         };
-        let server = AdbServer { port };
+        let server = AdbServer {
+            port,
+            home: TempDir::new("adb"),
+        };
         server.start_again();
         server
     }
 
+    /// `adb -P PORT ARGS` with a clean environment: the server it starts is this test's alone.
+    fn adb(&self, args: &[&str]) -> Command {
+        let mut command = Command::new("adb");
+        command
+            .env_clear()
+            .envs(child_env(self.home.path()))
+            .env("ANDROID_ADB_SERVER_PORT", self.port.to_string())
+            .args(["-P", &self.port.to_string()])
+            .args(args);
+        command
+    }
+
     pub fn start_again(&self) {
-        let status = Command::new("adb")
-            .args(["-P", &self.port.to_string(), "start-server"])
+        let status = self
+            .adb(&["start-server"])
             .output()
             .expect("run `adb start-server` (apt-get install adb)");
         assert!(
@@ -62,9 +68,7 @@ impl AdbServer {
     }
 
     pub fn kill(&self) {
-        let _ = Command::new("adb")
-            .args(["-P", &self.port.to_string(), "kill-server"])
-            .output();
+        let _ = self.adb(&["kill-server"]).output();
     }
 
     pub fn address(&self) -> String {
@@ -113,8 +117,8 @@ pub async fn buses(root: &str) -> (Bus, Bus) {
         secure_router: None,
     };
     let bridge_bus = within(
+        STEP_S,
         "router bus",
-        STEP,
         Bus::open(
             &router,
             Role::DeviceBridge,
@@ -124,8 +128,8 @@ pub async fn buses(root: &str) -> (Bus, Bus) {
     .await
     .expect("router");
     let cli = within(
+        STEP_S,
         "client bus",
-        STEP,
         Bus::open(&client, Role::Cli, InstanceId::new("cli-test").unwrap()),
     )
     .await
@@ -179,7 +183,7 @@ impl Rig {
     pub async fn wait_online(&self, serial: &str) -> DeviceInfo {
         let serial = DeviceSerial::new(serial).unwrap();
         let key = self.bus.keys().device_info(&serial);
-        within("device online on the bus", Duration::from_secs(60), async {
+        within(60, "device online on the bus", async {
             loop {
                 let reply = self
                     .bus
@@ -249,7 +253,7 @@ impl Rig {
 
     pub async fn stop(self) {
         self.shutdown.trigger();
-        let _ = within("bridge stop", STEP, self.bridge).await;
+        let _ = within(STEP_S, "bridge stop", self.bridge).await;
     }
 }
 

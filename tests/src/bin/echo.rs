@@ -34,7 +34,7 @@ async fn main() -> anyhow::Result<()> {
         Role::Test,
         &args.common,
         |_| Ok(()),
-        mobileuse_runtime::print_common,
+        |common, ()| mobileuse_runtime::print_common(common),
         |(), bus, shutdown| async move {
             let me = bus.sender().instance.clone();
             let key = bus.keys().service(Role::Test, &me);

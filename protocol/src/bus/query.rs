@@ -1,0 +1,215 @@
+//! Queries: one request to whoever serves a key, or to every service matching it.
+
+use std::time::{Duration, Instant};
+
+use tracing::warn;
+use zenoh::qos::CongestionControl;
+use zenoh::query::{ConsolidationMode, QueryTarget, Reply};
+
+use super::{decode_payload, from_writer, zerr, Bus, BusError};
+use crate::codec::{self, DecodeError, Envelope, WrongSender};
+use crate::messages::{Message, ServiceError};
+use crate::role::Role;
+
+impl Bus {
+    /// Sends `request` to whoever serves `key` and waits at most `timeout` for the reply.
+    /// When one role alone serves `key` ([`crate::Keys::writer`]), a reply claiming another
+    /// sender role is dropped (with a warning when another reply is returned) and the next
+    /// reply awaited; if no other comes, the error is [`QueryError::WrongSender`].
+    pub async fn query<Req: Message, Rep: Message>(
+        &self,
+        key: &str,
+        request: Req,
+        timeout: Duration,
+    ) -> Result<Envelope<Rep>, QueryError> {
+        let writer = self.keys.writer(key);
+        let started = Instant::now();
+        let replies = self
+            .send_query(key, request, QueryTarget::BestMatching, timeout)
+            .await?;
+        let asked = Asked {
+            key,
+            started,
+            timeout,
+        };
+        let mut dropped = None;
+        loop {
+            let next = tokio::time::timeout_at(
+                (started + timeout + Duration::from_millis(500)).into(),
+                replies.recv_async(),
+            )
+            .await
+            .ok()
+            .and_then(Result::ok);
+            let Some(reply) = next else {
+                return Err(match dropped {
+                    Some(wrong) => QueryError::WrongSender(wrong),
+                    None => asked.no_reply(),
+                });
+            };
+            // A dropped reply is logged when another answer is returned, and returned when it
+            // was the last word.
+            match read_reply::<Rep>(&reply, writer, &asked) {
+                Err(QueryError::WrongSender(wrong)) => {
+                    if let Some(earlier) = dropped.replace(wrong) {
+                        warn!(%key, "{earlier}");
+                    }
+                }
+                other => {
+                    if let Some(earlier) = dropped.take() {
+                        warn!(%key, "{earlier}");
+                    }
+                    return other;
+                }
+            }
+        }
+    }
+
+    /// Sends `request` to every queryable matching `key` and collects their replies until
+    /// `timeout` (e.g. every bridge's `device/*/info`). Replies that do not decode are
+    /// logged and left out.
+    pub async fn query_all<Req: Message, Rep: Message>(
+        &self,
+        key: &str,
+        request: Req,
+        timeout: Duration,
+    ) -> Result<Vec<Envelope<Rep>>, BusError> {
+        let replies = self
+            .send_query(key, request, QueryTarget::All, timeout)
+            .await?;
+        let writer = self.keys.writer(key);
+        let mut out = Vec::new();
+        let collect = async {
+            while let Ok(reply) = replies.recv_async().await {
+                if let Ok(sample) = reply.result() {
+                    match decode_payload::<Rep>(sample.payload()) {
+                        Ok(env) => match from_writer(env, writer) {
+                            Ok(env) => out.push(env),
+                            Err(wrong) => warn!(key = %sample.key_expr(), "{wrong}"),
+                        },
+                        Err(e) => warn!(key = %sample.key_expr(), "unreadable reply: {e}"),
+                    }
+                }
+            }
+        };
+        let _ = tokio::time::timeout(timeout + Duration::from_millis(500), collect).await;
+        Ok(out)
+    }
+}
+
+impl Bus {
+    /// Sends `request` to the queryables of `key` that `target` picks; the replies arrive on
+    /// the returned channel until `timeout`. Every reply is kept (no consolidation) so a
+    /// reply from the wrong sender cannot hide the right one.
+    async fn send_query<Req: Message>(
+        &self,
+        key: &str,
+        request: Req,
+        target: QueryTarget,
+        timeout: Duration,
+    ) -> Result<Replies, BusError> {
+        let bytes = codec::encode(&self.envelope(request))?;
+        self.session
+            .get(key.to_owned())
+            .payload(bytes)
+            .target(target)
+            .consolidation(ConsolidationMode::None)
+            .congestion_control(CongestionControl::Block)
+            .timeout(timeout)
+            .await
+            .map_err(zerr)
+    }
+}
+
+/// The replies to one query, as Zenoh delivers them.
+type Replies = zenoh::handlers::FifoChannelHandler<Reply>;
+
+/// One query on its way: where it went, when, and how long it may take.
+struct Asked<'a> {
+    key: &'a str,
+    started: Instant,
+    timeout: Duration,
+}
+
+impl Asked<'_> {
+    fn timed_out(&self) -> bool {
+        self.started.elapsed() + Duration::from_millis(50) >= self.timeout
+    }
+
+    fn timeout_error(&self) -> QueryError {
+        QueryError::Timeout {
+            key: self.key.to_owned(),
+            timeout_ms: self.timeout.as_millis() as u64,
+        }
+    }
+
+    /// Why no reply came: the time ran out, or nothing serves the key.
+    fn no_reply(&self) -> QueryError {
+        if self.timed_out() {
+            self.timeout_error()
+        } else {
+            QueryError::NoService {
+                key: self.key.to_owned(),
+            }
+        }
+    }
+}
+
+/// One reply: the service's answer, its error reply, or Zenoh's own error.
+fn read_reply<Rep: Message>(
+    reply: &Reply,
+    writer: Option<Role>,
+    asked: &Asked<'_>,
+) -> Result<Envelope<Rep>, QueryError> {
+    match reply.result() {
+        Ok(sample) => decode_payload::<Rep>(sample.payload())
+            .map_err(QueryError::from)
+            .and_then(|env| from_writer(env, writer).map_err(QueryError::WrongSender)),
+        Err(err) => match decode_payload::<ServiceError>(err.payload()) {
+            Ok(env) => match from_writer(env, writer) {
+                Ok(env) => Err(QueryError::Service(env.body)),
+                Err(wrong) => Err(QueryError::WrongSender(wrong)),
+            },
+            // Zenoh itself answers a query that ran out of time with an error reply.
+            Err(_) if asked.timed_out() => Err(asked.timeout_error()),
+            // Zenoh's own error replies are short text; show no more than a line.
+            Err(_) => {
+                let bytes = err.payload().to_bytes();
+                Err(QueryError::Bus(BusError::Zenoh(
+                    String::from_utf8_lossy(&bytes[..bytes.len().min(512)]).into_owned(),
+                )))
+            }
+        },
+    }
+}
+
+/// Why a query got no usable reply.
+#[derive(Debug, thiserror::Error)]
+pub enum QueryError {
+    #[error("no reply on {key} within {timeout_ms} ms; the service may be overloaded or stuck")]
+    Timeout { key: String, timeout_ms: u64 },
+    #[error("nothing serves {key}; is that process running and connected to the same router? (On the secure profile the router also drops queries this identity may not send: `mobileuse secure acl` lists who may query what.)")]
+    NoService { key: String },
+    #[error("service error: {0}")]
+    Service(ServiceError),
+    /// The only reply claimed a sender that does not serve this key.
+    #[error("{0}")]
+    WrongSender(WrongSender),
+    #[error("reply does not decode: {0}")]
+    Decode(#[from] DecodeError),
+    #[error(transparent)]
+    Bus(#[from] BusError),
+}
+
+impl QueryError {
+    /// Whether another instance might succeed where this one failed.
+    pub fn is_transport(&self) -> bool {
+        matches!(
+            self,
+            QueryError::Timeout { .. }
+                | QueryError::NoService { .. }
+                | QueryError::Bus(_)
+                | QueryError::WrongSender(_)
+        )
+    }
+}

@@ -1,0 +1,140 @@
+//! The device bridge's messages: actions and their outcomes, captures, frames, device info.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Action, Size};
+use crate::ids::{ActionId, DeviceSerial, FrameId, InstanceId};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImageFormat {
+    Png,
+    Jpeg,
+    Webp,
+    /// RGBA, 8 bits a channel, row-major, no header.
+    Rgba8,
+}
+
+/// How the bridge waits for the screen after an action.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SettleOptions {
+    /// Give up waiting for two equal consecutive frames after this long.
+    pub max_ms: u32,
+    /// Pause between the captures that are compared.
+    pub interval_ms: u32,
+}
+
+impl Default for SettleOptions {
+    fn default() -> Self {
+        Self {
+            max_ms: 3000,
+            interval_ms: 150,
+        }
+    }
+}
+
+/// Sent to `device/{serial}/act`: execute one action, then capture the settled screen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActionRequest {
+    pub action_id: ActionId,
+    pub action: Action,
+    pub settle: SettleOptions,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum ActionStatus {
+    Executed,
+    /// Refused before touching the device (e.g. a coordinate outside the screen).
+    Rejected {
+        error: String,
+    },
+    /// The device failed or dropped off while acting.
+    Failed {
+        error: String,
+    },
+}
+
+/// The bridge's reply to an [`ActionRequest`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActionOutcome {
+    pub action_id: ActionId,
+    pub status: ActionStatus,
+    /// The settled screen after the action.
+    pub frame_after: Option<FrameMeta>,
+    /// True when this action id had been executed before and this is the first outcome again.
+    pub duplicate: bool,
+    pub execute_ms: u32,
+    pub settle_ms: u32,
+}
+
+/// Sent to `device/{serial}/capture`: take a fresh screenshot now.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaptureRequest {
+    pub settle: Option<SettleOptions>,
+}
+
+/// What a captured screenshot is, without its pixels.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FrameMeta {
+    pub frame_id: FrameId,
+    pub device: DeviceSerial,
+    pub format: ImageFormat,
+    pub width: u32,
+    pub height: u32,
+    pub captured_at_ms: u64,
+    /// How it was captured, e.g. `screencap-raw` or `screencap-png`.
+    pub capture_method: String,
+    /// A hash of the pixels below the status bar (whose clock changes on its own), filled by
+    /// the bridge: equal hashes mean the same screen, although frame ids differ per capture.
+    /// `None` from bridges that predate it.
+    #[serde(default)]
+    pub content_hash: Option<u64>,
+}
+
+/// Sent to `device/{serial}/frame/{frame_id}`: the encoding the caller wants.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FrameRequest {
+    pub format: ImageFormat,
+    /// Downscale so that the longer side is at most this many pixels (never upscale).
+    pub max_side: Option<u32>,
+}
+
+/// A screenshot with its pixels.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Frame {
+    pub meta: FrameMeta,
+    #[serde(with = "serde_bytes")]
+    pub bytes: Vec<u8>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AppInfo {
+    pub package: String,
+    pub label: Option<String>,
+    pub launch_activity: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DeviceState {
+    Online,
+    Offline,
+    Unauthorized,
+}
+
+/// Published (and queryable) on `device/{serial}/info`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DeviceInfo {
+    pub serial: DeviceSerial,
+    pub state: DeviceState,
+    pub model: String,
+    pub android_version: String,
+    pub sdk: u32,
+    pub screen: Size,
+    pub density: u32,
+    pub capture_method: String,
+    pub apps: Vec<AppInfo>,
+    /// The bridge instance serving this device.
+    pub bridge: InstanceId,
+}
