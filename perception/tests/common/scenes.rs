@@ -56,7 +56,7 @@ impl Canvas {
             let glyph_w = size / 3 + (state >> 16) % (size / 3);
             let glyph_h = size * 2 / 3 + (state >> 8) % (size / 3);
             let top = y + size - glyph_h;
-            if (state >> 24) % 7 != 0 {
+            if !(state >> 24).is_multiple_of(7) {
                 self.fill(cx, top, glyph_w, glyph_h, edge);
                 self.fill(cx + 1, top + 1, glyph_w - 2, glyph_h - 2, ink);
             }
