@@ -110,31 +110,49 @@ fn path_str(path: &Path) -> Result<String, SecureError> {
         .ok_or_else(|| SecureError::Invalid(format!("{} is not UTF-8", absolute.display())))
 }
 
-/// The Zenoh settings a client of `identity` needs.
-pub fn identity_settings(identity: &ClientIdentity) -> Result<Vec<Setting>, SecureError> {
-    let tls = &identity.tls;
+/// Which end of a TLS link a process is: a client connects, the router listens.
+#[derive(Debug, Clone, Copy)]
+enum End {
+    Connect,
+    Listen,
+}
+
+/// Mutual TLS with `tls` at `end` of the link; the link closes when a certificate expires.
+fn tls_settings(tls: &TlsFiles, end: End) -> Result<Vec<Setting>, SecureError> {
+    let (cert, key) = match end {
+        End::Connect => (
+            "transport/link/tls/connect_certificate",
+            "transport/link/tls/connect_private_key",
+        ),
+        End::Listen => (
+            "transport/link/tls/listen_certificate",
+            "transport/link/tls/listen_private_key",
+        ),
+    };
     Ok(vec![
         (
             "transport/link/tls/root_ca_certificate",
             path_str(&tls.ca)?.into(),
         ),
-        (
-            "transport/link/tls/connect_certificate",
-            path_str(&tls.cert)?.into(),
-        ),
-        (
-            "transport/link/tls/connect_private_key",
-            path_str(&tls.key)?.into(),
-        ),
+        (cert, path_str(&tls.cert)?.into()),
+        (key, path_str(&tls.key)?.into()),
         ("transport/link/tls/enable_mtls", true.into()),
-        ("transport/link/tls/verify_name_on_connect", true.into()),
         ("transport/link/tls/close_link_on_expiration", true.into()),
+    ])
+}
+
+/// The Zenoh settings a client of `identity` needs.
+pub fn identity_settings(identity: &ClientIdentity) -> Result<Vec<Setting>, SecureError> {
+    let mut settings = tls_settings(&identity.tls, End::Connect)?;
+    settings.extend([
+        ("transport/link/tls/verify_name_on_connect", true.into()),
         ("transport/auth/usrpwd/user", identity.name.clone().into()),
         (
             "transport/auth/usrpwd/password",
             identity.password.clone().into(),
         ),
-    ])
+    ]);
+    Ok(settings)
 }
 
 /// The Zenoh settings of the router of `router`'s deployment, listening on `listen` (its
@@ -155,23 +173,9 @@ pub fn router_settings(
             "the secure router listens on TLS only, not {plain}; use tls/HOST:PORT"
         )));
     }
-    let tls = &router.tls;
-    Ok(vec![
-        ("listen/endpoints", serde_json::json!(listen)),
-        (
-            "transport/link/tls/root_ca_certificate",
-            path_str(&tls.ca)?.into(),
-        ),
-        (
-            "transport/link/tls/listen_certificate",
-            path_str(&tls.cert)?.into(),
-        ),
-        (
-            "transport/link/tls/listen_private_key",
-            path_str(&tls.key)?.into(),
-        ),
-        ("transport/link/tls/enable_mtls", true.into()),
-        ("transport/link/tls/close_link_on_expiration", true.into()),
+    let mut settings = vec![("listen/endpoints", serde_json::json!(listen))];
+    settings.extend(tls_settings(&router.tls, End::Listen)?);
+    settings.extend([
         (
             "transport/auth/usrpwd/dictionary_file",
             path_str(&router.passwords)?.into(),
@@ -180,7 +184,8 @@ pub fn router_settings(
             "access_control",
             acl::access_control(&keys, &router.identities),
         ),
-    ])
+    ]);
+    Ok(settings)
 }
 
 /// The settings as one JSON5 document (for `zenoh.json5` files other tools can use).
