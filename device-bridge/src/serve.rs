@@ -5,8 +5,8 @@ use std::future::Future;
 use std::sync::Arc;
 
 use mobileuse_protocol::{
-    ActionRequest, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode, Frame, FrameId,
-    FrameRequest, Heartbeat, Message, Service, ServiceError,
+    ActionRequest, AliveToken, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode,
+    Frame, FrameId, FrameRequest, Heartbeat, Message, Service, ServiceError,
 };
 use tracing::{debug, warn, Instrument};
 
@@ -19,7 +19,7 @@ pub struct Presence {
     _capture: Service,
     _info: Service,
     _frames: Service,
-    _token: zenoh::liveliness::LivelinessToken,
+    _token: AliveToken,
 }
 
 fn service_error(e: &BridgeError) -> ServiceError {

@@ -11,51 +11,24 @@
 
 use std::collections::BTreeSet;
 
-/// The roles that have a prompt.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum PromptRole {
-    Operator,
-    ActionReflector,
-    TrajectoryReflector,
-    GlobalReflector,
-    Progressor,
-    Explorer,
-    ExplorerSummarizer,
-    ExplorerCritic,
-    Answer,
-    KnowledgeSelect,
+mobileuse_protocol::named_enum! {
+    /// The roles that have a prompt; a name is the prompt's `Role:` line and its file name.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+    pub enum PromptRole, UnknownPromptRole "prompt role" {
+        Operator => "operator",
+        ActionReflector => "action_reflector",
+        TrajectoryReflector => "trajectory_reflector",
+        GlobalReflector => "global_reflector",
+        Progressor => "progressor",
+        Explorer => "explorer",
+        ExplorerSummarizer => "explorer_summarizer",
+        ExplorerCritic => "explorer_critic",
+        Answer => "answer",
+        KnowledgeSelect => "knowledge_select",
+    }
 }
 
 impl PromptRole {
-    pub const ALL: [PromptRole; 10] = [
-        PromptRole::Operator,
-        PromptRole::ActionReflector,
-        PromptRole::TrajectoryReflector,
-        PromptRole::GlobalReflector,
-        PromptRole::Progressor,
-        PromptRole::Explorer,
-        PromptRole::ExplorerSummarizer,
-        PromptRole::ExplorerCritic,
-        PromptRole::Answer,
-        PromptRole::KnowledgeSelect,
-    ];
-
-    /// The role's name, as in the prompt's `Role:` line and its file name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            PromptRole::Operator => "operator",
-            PromptRole::ActionReflector => "action_reflector",
-            PromptRole::TrajectoryReflector => "trajectory_reflector",
-            PromptRole::GlobalReflector => "global_reflector",
-            PromptRole::Progressor => "progressor",
-            PromptRole::Explorer => "explorer",
-            PromptRole::ExplorerSummarizer => "explorer_summarizer",
-            PromptRole::ExplorerCritic => "explorer_critic",
-            PromptRole::Answer => "answer",
-            PromptRole::KnowledgeSelect => "knowledge_select",
-        }
-    }
-
     /// The template text.
     pub fn template(self) -> &'static str {
         match self {
