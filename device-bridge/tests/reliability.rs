@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 
 use common::{assert_executed, center_of, within, Rig, STEP};
 use mobileuse_protocol::{
-    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Device, DeviceSerial,
-    ErrorCode, InstanceId, QueryError, Role, Sender, SettleOptions, SystemButton,
+    Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, Device, DeviceSerial, ErrorCode,
+    InstanceId, QueryError, Role, Sender, SettleOptions, SystemButton,
 };
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

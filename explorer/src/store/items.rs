@@ -43,6 +43,17 @@ pub(super) fn jaccard(a: &BTreeSet<String>, b: &BTreeSet<String>) -> f64 {
     inter / union
 }
 
+/// An item to add: what it says, where it came from, and for a per-instruction tip the
+/// instruction it was written for.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NewItem<'a> {
+    pub app: &'a str,
+    pub text: &'a str,
+    pub source_run: Option<&'a str>,
+    pub created_at_ms: u64,
+    pub instruction: Option<&'a str>,
+}
+
 impl KnowledgeStore {
     /// Adds one item, or merges it into a near-duplicate of the same app.
     pub fn add(
@@ -51,21 +62,22 @@ impl KnowledgeStore {
         text: &str,
         source_run: Option<&str>,
     ) -> Result<Added, StoreError> {
-        self.add_at(app, text, source_run, now_ms(), None)
+        self.add_at(NewItem {
+            app,
+            text,
+            source_run,
+            created_at_ms: now_ms(),
+            instruction: None,
+        })
     }
 
     /// [`KnowledgeStore::add`] with the item's time given (an import keeps its own) and,
     /// for a per-instruction tip, the instruction it was written for.
-    pub(super) fn add_at(
-        &mut self,
-        app: &str,
-        text: &str,
-        source_run: Option<&str>,
-        created_at_ms: u64,
-        instruction: Option<&str>,
-    ) -> Result<Added, StoreError> {
-        let app = apps::canonical_app(app);
-        let text = text.trim();
+    pub(super) fn add_at(&mut self, new: NewItem<'_>) -> Result<Added, StoreError> {
+        let app = apps::canonical_app(new.app);
+        let text = new.text.trim();
+        let (source_run, created_at_ms, instruction) =
+            (new.source_run, new.created_at_ms, new.instruction);
         let words = token_set(text);
         if let Some(existing) = self
             .items_of(&app)?
@@ -81,7 +93,11 @@ impl KnowledgeStore {
                 .map_err(|e| self.sql(e))?;
             return Ok(Added::Merged(existing));
         }
-        let knowledge_id = self.insert(&app, text, source_run, created_at_ms, instruction)?;
+        let knowledge_id = self.insert(NewItem {
+            app: &app,
+            text,
+            ..new
+        })?;
         Ok(Added::New(KnowledgeItem {
             knowledge_id,
             app,
@@ -92,14 +108,14 @@ impl KnowledgeStore {
     }
 
     /// Inserts a new item and its full-text row in one transaction; returns its id.
-    fn insert(
-        &mut self,
-        app: &str,
-        text: &str,
-        source_run: Option<&str>,
-        created_at_ms: u64,
-        instruction: Option<&str>,
-    ) -> Result<KnowledgeId, StoreError> {
+    fn insert(&mut self, new: NewItem<'_>) -> Result<KnowledgeId, StoreError> {
+        let NewItem {
+            app,
+            text,
+            source_run,
+            created_at_ms,
+            instruction,
+        } = new;
         let path = &self.path;
         let sql = |source| sql_error(path, source);
         let tx = self.conn.transaction().map_err(sql)?;

@@ -19,11 +19,15 @@ impl KnowledgeStore {
                 .source_run
                 .clone()
                 .unwrap_or_else(|| source.to_owned());
-            let at = entry
-                .created_at_ms
-                .unwrap_or_else(mobileuse_protocol::codec::now_ms);
-            let instruction = entry.instruction.as_deref();
-            let result = self.add_at(&entry.app, &entry.text, Some(&run), at, instruction)?;
+            let result = self.add_at(super::items::NewItem {
+                app: &entry.app,
+                text: &entry.text,
+                source_run: Some(&run),
+                created_at_ms: entry
+                    .created_at_ms
+                    .unwrap_or_else(mobileuse_protocol::codec::now_ms),
+                instruction: entry.instruction.as_deref(),
+            })?;
             added.push(result);
         }
         Ok(added)
