@@ -71,13 +71,16 @@ pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusErro
         },
     )
     .await?;
-    let info = serve_device(
-        bus,
-        &keys.device_info(&serial),
-        &device,
-        |d, _: Envelope<Heartbeat>| async move { Ok::<DeviceInfo, ServiceError>(d.info()) },
-    )
-    .await?;
+    let info =
+        serve_device(
+            bus,
+            &keys.device_info(&serial),
+            &device,
+            |d, _: Envelope<Heartbeat>| async move {
+                Ok::<DeviceInfo, ServiceError>(d.info_now().await)
+            },
+        )
+        .await?;
 
     let frames = serve_frames(bus, device.clone())
         .instrument(span.clone())

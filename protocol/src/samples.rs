@@ -242,6 +242,7 @@ pub fn all() -> Vec<Sample> {
                     launch_activity: Some("com.android.deskclock.DeskClock".into()),
                 }],
                 bridge: InstanceId::new("device-bridge-1").expect("valid"),
+                clock: None,
             },
         ),
         sample(

@@ -802,10 +802,21 @@ async fn a_question_ends_with_its_answer() {
         1,
     )
     .await;
+    // "Tomorrow" is the phone's tomorrow: the operator is told the phone's date and time.
+    let rig = &stack.rig;
+    rig.adb
+        .shell(&rig.serial, "simctl clock 2026-12-15 08:45")
+        .await;
     let (success, result) = stack.run_for_result(QUESTION).await;
     assert!(success, "the task succeeds: {result}");
     assert_eq!(result["answer"], "07:00", "{result}");
     assert_eq!(result["steps"], 2, "the answer ended the task: {result}");
+    let prompts = stack.operator_prompts();
+    assert!(
+        prompts[0].contains("Tuesday, 15 December 2026, 08:4"),
+        "the phone's date and time reach the prompt: {}",
+        prompts[0]
+    );
     assert!(stack.model.requests_for("global_reflector").is_empty());
     drop(stack);
 

@@ -18,7 +18,7 @@ mod ui_dump;
 use std::sync::atomic::AtomicU64;
 use std::sync::{Arc, Mutex, PoisonError};
 
-use mobileuse_protocol::{DeviceInfo, DeviceSerial, Size};
+use mobileuse_protocol::{DeviceClock, DeviceInfo, DeviceSerial, Size};
 use tracing::debug;
 
 use crate::adb::{AdbClient, AdbError, ShellOutput, ShellProtocol};
@@ -80,6 +80,21 @@ impl Device {
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .clone()
+    }
+
+    /// The info with the phone's clock read now (`date +%s%z`), for an info query: the
+    /// operator tells the model the phone's date and time. A phone that does not answer in
+    /// time gives the info without a clock.
+    pub async fn info_now(&self) -> DeviceInfo {
+        let mut info = self.info();
+        info.clock = match self.shell_ok("date +%s%z").await {
+            Ok(text) => DeviceClock::parse(&text),
+            Err(e) => {
+                debug!(device = %self.serial, "cannot read the phone's clock: {e}");
+                None
+            }
+        };
+        info
     }
 
     fn screen(&self) -> Size {

@@ -86,6 +86,7 @@ impl Device {
                 capture_method: String::new(),
                 apps: Vec::new(),
                 bridge,
+                clock: None,
             }),
             once,
             act_lock: tokio::sync::Mutex::new(()),

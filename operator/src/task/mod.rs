@@ -21,7 +21,8 @@ use std::sync::Arc;
 
 use mobileuse_model::{CoordinateContract, ModelClient, ModelError};
 use mobileuse_protocol::{
-    Bus, Device, Message, TaskEvent, TaskEventKind, TaskOutcome, TaskResult, WorkerPool,
+    Bus, Device, DeviceClock, Message, TaskEvent, TaskEventKind, TaskOutcome, TaskResult,
+    WorkerPool,
 };
 use tracing::{info, info_span, warn, Instrument};
 
@@ -66,6 +67,8 @@ struct Ctx<'a> {
     shared: &'a Shared,
     device: Device,
     contract: CoordinateContract,
+    /// The phone's clock when the task (or its resume) began, and when that was here.
+    clock: Option<(DeviceClock, std::time::Instant)>,
 }
 
 /// Runs a task to its end and returns its result (also journaled and published).
@@ -176,6 +179,7 @@ async fn prepare<'a>(shared: &'a Shared, state: &mut TaskState) -> Result<Ctx<'a
         shared,
         device,
         contract,
+        clock: info.clock.map(|c| (c, std::time::Instant::now())),
     };
     if state.knowledge.is_none() {
         knowledge::retrieve(shared, state).await?;

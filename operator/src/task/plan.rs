@@ -5,7 +5,9 @@ use mobileuse_model::{
     ask_action, history_line, operator_messages, CoordinateContract, ImageData, ModelError,
     OperatorInputs,
 };
-use mobileuse_protocol::{ActionId, ActionReflection, ActionVerdict, FrameMeta, StepExecution};
+use mobileuse_protocol::{
+    ActionId, ActionReflection, ActionVerdict, DeviceClock, FrameMeta, StepExecution,
+};
 
 use super::state::TaskState;
 use super::Ctx;
@@ -26,7 +28,10 @@ pub(super) async fn plan(
         history: history(state, contract),
         feedback: state.feedback.clone().unwrap_or_default(),
         progress: state.progress.clone().unwrap_or_default(),
-        device_time: String::new(),
+        device_time: ctx
+            .clock
+            .map(|(clock, at)| device_time(clock, at.elapsed()))
+            .unwrap_or_default(),
         tips: shared.config.tips.clone(),
     };
     let messages = operator_messages(&inputs, contract, ImageData::png(png))?;
@@ -83,5 +88,82 @@ fn outcome(execution: &StepExecution, check: Option<&ActionReflection>) -> Strin
         format!("failed ({verdict})")
     } else {
         format!("failed ({verdict}): {error}")
+    }
+}
+
+/// The phone's date and time now, as the prompt shows it: "Tuesday, 15 December 2026, 08:45
+/// (UTC+00:00)". `elapsed` is how long ago the phone said `clock`.
+pub(super) fn device_time(clock: DeviceClock, elapsed: std::time::Duration) -> String {
+    let now = clock.unix_s.saturating_add(elapsed.as_secs() as i64);
+    let offset =
+        time::UtcOffset::from_whole_seconds(clock.utc_offset_s).unwrap_or(time::UtcOffset::UTC);
+    let Ok(at) = time::OffsetDateTime::from_unix_timestamp(now) else {
+        return String::new();
+    };
+    let at = at.to_offset(offset);
+    let (h, m, _) = offset.as_hms();
+    format!(
+        "{}, {} {} {}, {:02}:{:02} (UTC{}{:02}:{:02})",
+        at.weekday(),
+        at.day(),
+        at.month(),
+        at.year(),
+        at.hour(),
+        at.minute(),
+        if clock.utc_offset_s < 0 { '-' } else { '+' },
+        h.unsigned_abs(),
+        m.unsigned_abs()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_phones_time_as_the_prompt_shows_it() {
+        let clock = DeviceClock {
+            unix_s: 1_797_324_300,
+            utc_offset_s: 0,
+        };
+        let zero = std::time::Duration::ZERO;
+        assert_eq!(
+            device_time(clock, zero),
+            "Tuesday, 15 December 2026, 08:45 (UTC+00:00)"
+        );
+        let later = std::time::Duration::from_secs(16 * 60);
+        assert_eq!(
+            device_time(clock, later),
+            "Tuesday, 15 December 2026, 09:01 (UTC+00:00)"
+        );
+        let india = DeviceClock {
+            utc_offset_s: 5 * 3600 + 1800,
+            ..clock
+        };
+        assert_eq!(
+            device_time(india, zero),
+            "Tuesday, 15 December 2026, 14:15 (UTC+05:30)"
+        );
+        let west = DeviceClock {
+            utc_offset_s: -9 * 3600,
+            ..clock
+        };
+        assert_eq!(
+            device_time(west, zero),
+            "Monday, 14 December 2026, 23:45 (UTC-09:00)"
+        );
+    }
+
+    #[test]
+    fn date_output_is_read() {
+        let clock = DeviceClock::parse("1797324300+0000\n").unwrap();
+        assert_eq!(clock.unix_s, 1_797_324_300);
+        assert_eq!(
+            DeviceClock::parse("1797324300-0530").unwrap().utc_offset_s,
+            -19_800
+        );
+        for bad in ["", "+0000", "abc+0000", "1797324300", "1797324300+00"] {
+            assert_eq!(DeviceClock::parse(bad), None, "{bad}");
+        }
     }
 }

@@ -137,4 +137,39 @@ pub struct DeviceInfo {
     pub apps: Vec<AppInfo>,
     /// The bridge instance serving this device.
     pub bridge: InstanceId,
+    /// The phone's clock when the bridge answered a `device/{serial}/info` query (not in the
+    /// published info); `None` when the phone did not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clock: Option<DeviceClock>,
+}
+
+/// A phone's clock: the time it thinks it is and its time zone's offset, so that "today" and
+/// "tomorrow" in a task mean what they mean on the phone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DeviceClock {
+    /// Seconds since the Unix epoch, by the phone's clock.
+    pub unix_s: i64,
+    /// The phone's offset from UTC, in seconds (east positive).
+    pub utc_offset_s: i32,
+}
+
+impl DeviceClock {
+    /// Reads `date +%s%z` output ("1797324300+0000", "1797324300-0530").
+    pub fn parse(text: &str) -> Option<DeviceClock> {
+        let text = text.trim();
+        let split = text.rfind(['+', '-']).filter(|&i| i > 0)?;
+        let (secs, zone) = text.split_at(split);
+        let unix_s = secs.trim().parse().ok()?;
+        let sign = if zone.starts_with('-') { -1 } else { 1 };
+        let digits = zone.get(1..)?;
+        if digits.len() != 4 || !digits.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        let hours: i32 = digits.get(..2)?.parse().ok()?;
+        let minutes: i32 = digits.get(2..)?.parse().ok()?;
+        Some(DeviceClock {
+            unix_s,
+            utc_offset_s: sign * (hours * 3600 + minutes * 60),
+        })
+    }
 }
