@@ -13,6 +13,7 @@ use tracing::{debug, info, warn, Instrument};
 use crate::adb::{AdbClient, AdbState, DeviceEntry};
 use crate::config::BridgeConfig;
 use crate::device::Device;
+use crate::lease::Leases;
 use crate::once::OnceTable;
 use crate::once_log::OnceLog;
 use crate::serve;
@@ -34,6 +35,7 @@ pub struct Bridge {
     bus: Bus,
     adb: AdbClient,
     once: Arc<OnceTable>,
+    leases: Arc<Leases>,
     served: HashMap<String, Served>,
     online: Arc<Mutex<HashSet<String>>>,
 }
@@ -57,6 +59,7 @@ impl Bridge {
             bus,
             adb,
             once,
+            leases: Arc::default(),
             served: HashMap::new(),
             online: Arc::new(Mutex::new(HashSet::new())),
         }
@@ -189,6 +192,7 @@ impl Bridge {
         let adb = self.adb.clone();
         let config = self.config.clone();
         let once = self.once.clone();
+        let leases = self.leases.clone();
         let bus = self.bus.clone();
         let span = tracing::info_span!("device", device = %serial);
         let task = tokio::spawn(
@@ -215,7 +219,7 @@ impl Bridge {
                         }
                     }
                 };
-                let presence = match serve::present(&bus, device.clone()).await {
+                let presence = match serve::present(&bus, device.clone(), leases.clone()).await {
                     Ok(p) => p,
                     Err(e) => {
                         warn!("cannot put the device on the bus: {e}");

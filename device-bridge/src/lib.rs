@@ -25,6 +25,7 @@ pub mod capture;
 pub mod config;
 pub mod device;
 pub mod keycodes;
+pub mod lease;
 pub mod once;
 pub mod once_log;
 pub mod serve;

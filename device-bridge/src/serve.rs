@@ -6,16 +6,19 @@ use std::sync::Arc;
 
 use mobileuse_protocol::{
     ActionRequest, AliveToken, Bus, BusError, CaptureRequest, DeviceInfo, Envelope, ErrorCode,
-    Frame, FrameId, FrameRequest, Heartbeat, Message, Service, ServiceError,
+    Frame, FrameId, FrameRequest, Heartbeat, LeaseReply, LeaseRequest, Message, Service,
+    ServiceError,
 };
 use tracing::{debug, warn, Instrument};
 
 use crate::device::{BridgeError, Device};
+use crate::lease::Leases;
 
 /// A device's presence on the bus.
 #[derive(Debug)]
 pub struct Presence {
     _act: Service,
+    _lease: Service,
     _capture: Service,
     _info: Service,
     _frames: Service,
@@ -35,28 +38,56 @@ fn service_error(e: &BridgeError) -> ServiceError {
 }
 
 /// Declares everything for `device` and publishes its info.
-pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusError> {
+pub async fn present(
+    bus: &Bus,
+    device: Arc<Device>,
+    leases: Arc<Leases>,
+) -> Result<Presence, BusError> {
     let keys = bus.keys().clone();
     let serial = device.serial.clone();
     // Called inside the device span (see `bridge`); handler tasks carry it on.
     let span = tracing::Span::current();
 
+    let (lease_bus, lease_table) = (bus.clone(), leases.clone());
     let act = serve_device(
         bus,
         &keys.act(&serial),
         &device,
-        |d, request: Envelope<ActionRequest>| async move {
-            d.act(&request.sender, request.body).await.map_err(|e| {
-                if let BridgeError::ActionIdTaken(taken) = &e {
-                    warn!(
-                        action_id = %taken.action_id,
-                        refused = %request.sender,
-                        owner = %taken.owner,
-                        "refused an action id another sender used first"
-                    );
-                }
-                service_error(&e)
-            })
+        move |d, request: Envelope<ActionRequest>| {
+            let (bus, leases) = (lease_bus.clone(), lease_table.clone());
+            async move {
+                leases
+                    .allows(&bus, &d.serial, &request.body.action_id)
+                    .await?;
+                d.act(&request.sender, request.body).await.map_err(|e| {
+                    if let BridgeError::ActionIdTaken(taken) = &e {
+                        warn!(
+                            action_id = %taken.action_id,
+                            refused = %request.sender,
+                            owner = %taken.owner,
+                            "refused an action id another sender used first"
+                        );
+                    }
+                    service_error(&e)
+                })
+            }
+        },
+    )
+    .await?;
+    let lease_bus = bus.clone();
+    let lease = serve_device(
+        bus,
+        &keys.lease(&serial),
+        &device,
+        move |d, request: Envelope<LeaseRequest>| {
+            let (bus, leases) = (lease_bus.clone(), leases.clone());
+            async move {
+                let LeaseRequest { holder, release } = request.body;
+                let holder = leases
+                    .request(&bus, &d.serial, &holder, &request.sender, release)
+                    .await?;
+                Ok(LeaseReply { holder })
+            }
         },
     )
     .await?;
@@ -90,6 +121,7 @@ pub async fn present(bus: &Bus, device: Arc<Device>) -> Result<Presence, BusErro
     let token = bus.declare_token(&keys.device_alive(&serial)).await?;
     Ok(Presence {
         _act: act,
+        _lease: lease,
         _capture: capture,
         _info: info,
         _frames: frames,

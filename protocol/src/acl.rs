@@ -128,6 +128,7 @@ pub fn grants(kind: IdentityKind, keys: &Keys) -> Vec<Grant> {
     let drive_phone = || {
         vec![
             grant(Query, keys.all_act()),
+            grant(Query, keys.all_lease()),
             grant(Query, keys.all_capture()),
             grant(Query, keys.all_frames()),
             grant(Query, keys.all_device_info()),

@@ -10,7 +10,7 @@ use crate::bus::{Bus, QueryError};
 use crate::ids::{ActionId, DeviceSerial, FrameId};
 use crate::messages::{
     Action, ActionOutcome, ActionRequest, CaptureRequest, DeviceInfo, Frame, FrameMeta,
-    FrameRequest, Heartbeat, ImageFormat, SettleOptions,
+    FrameRequest, Heartbeat, ImageFormat, LeaseReply, LeaseRequest, SettleOptions,
 };
 
 /// How long `info`, `capture` and `frame` wait for the bridge unless told otherwise.
@@ -51,6 +51,7 @@ pub struct Device {
 /// What was asked of the device when it failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DeviceOp {
+    Lease,
     Info,
     Capture,
     Frame,
@@ -60,6 +61,7 @@ pub enum DeviceOp {
 impl DeviceOp {
     fn describe(self) -> &'static str {
         match self {
+            DeviceOp::Lease => "take",
             DeviceOp::Info => "reach",
             DeviceOp::Capture => "capture the screen of",
             DeviceOp::Frame => "fetch a frame of",
@@ -116,6 +118,31 @@ impl Device {
 
     fn deadline(&self) -> Duration {
         self.timeout.unwrap_or(DEVICE_QUERY_TIMEOUT)
+    }
+
+    /// Takes the phone for `holder` (a task or exploration run id): while it holds it, the
+    /// bridge refuses every other holder's lease and actions. A phone another holder has is
+    /// a `Service` error whose message says who ("busy: ...").
+    pub async fn lease(&self, holder: &str) -> Result<LeaseReply, DeviceError> {
+        self.lease_request(holder, false).await
+    }
+
+    /// Gives the phone back (what a finished task or exploration does).
+    pub async fn release(&self, holder: &str) -> Result<LeaseReply, DeviceError> {
+        self.lease_request(holder, true).await
+    }
+
+    async fn lease_request(&self, holder: &str, release: bool) -> Result<LeaseReply, DeviceError> {
+        let request = LeaseRequest {
+            holder: holder.to_owned(),
+            release,
+        };
+        let key = self.bus.keys().lease(&self.serial);
+        self.bus
+            .query::<LeaseRequest, LeaseReply>(&key, request, self.deadline())
+            .await
+            .map(|env| env.body)
+            .map_err(self.error(DeviceOp::Lease))
     }
 
     /// The phone's model, screen, apps and state; `note` says who asks (it shows in the

@@ -247,6 +247,18 @@ impl Keys {
         format!("{}/device/**", self.root)
     }
 
+    /// `{root}/device/{serial}/lease` — queryable, declared by the bridge: a
+    /// [`crate::LeaseRequest`] takes (or gives back) the phone for one task, answered with a
+    /// [`crate::LeaseReply`].
+    pub fn lease(&self, device: &DeviceSerial) -> String {
+        format!("{}/device/{}/lease", self.root, device.key_chunk())
+    }
+
+    /// `{root}/device/*/lease` — every device's lease queryable.
+    pub fn all_lease(&self) -> String {
+        format!("{}/device/*/lease", self.root)
+    }
+
     /// `{root}/device/*/act` — every device's act queryable.
     pub fn all_act(&self) -> String {
         format!("{}/device/*/act", self.root)

@@ -82,10 +82,12 @@ pub const MESSAGE_LIMITS: &[Limit] = &[
     limit::<ExploreRequest>(8 * KIB, "shorten the app name"),
     limit::<Heartbeat>(4 * KIB, "shorten the note"),
     limit::<TaskStatusRequest>(4 * KIB, "this is a bug in the caller"),
+    limit::<LeaseRequest>(4 * KIB, "name the holder by its task id"),
     // Replies.
     limit::<TaskAccepted>(4 * KIB, "this is a bug in the operator"),
     limit::<TaskStatusReply>(256 * KIB, "shorten the answer or reason"),
     limit::<ActionOutcome>(64 * KIB, "this is a bug in the bridge"),
+    limit::<LeaseReply>(4 * KIB, "this is a bug in the bridge"),
     limit::<FrameMeta>(4 * KIB, "this is a bug in the bridge"),
     limit::<Frame>(64 * MIB, "ask for a PNG or JPEG, or a smaller max_side"),
     limit::<ReflectionRecord>(256 * KIB, "shorten the reflection"),
@@ -211,6 +213,7 @@ no_field_limits!(
     ExploreReport,
     ServiceError,
     Heartbeat,
+    LeaseReply,
 );
 
 fn chars(
@@ -351,6 +354,18 @@ impl FieldLimits for KnowledgeQuery {
             Some(app) => chars(Self::NAME, "app", app, MAX_NAME_CHARS, "name one app"),
             None => Ok(()),
         }
+    }
+}
+
+impl FieldLimits for LeaseRequest {
+    fn check_fields(&self) -> Result<(), LimitError> {
+        chars(
+            Self::NAME,
+            "holder",
+            &self.holder,
+            MAX_NAME_CHARS,
+            "name the holder by its task id",
+        )
     }
 }
 

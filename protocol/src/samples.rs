@@ -142,6 +142,21 @@ pub fn all() -> Vec<Sample> {
             },
         ),
         sample(
+            k.lease(&device),
+            Role::Operator,
+            LeaseRequest {
+                holder: task.to_string(),
+                release: false,
+            },
+        ),
+        sample(
+            k.lease(&device),
+            Role::DeviceBridge,
+            LeaseReply {
+                holder: Some(task.to_string()),
+            },
+        ),
+        sample(
             k.operator_status(&operator),
             Role::Cli,
             TaskStatusRequest {

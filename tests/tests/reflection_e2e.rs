@@ -923,3 +923,48 @@ async fn an_uncertain_verdict_never_reaches_the_next_prompt() {
         prompts[5]
     );
 }
+
+/// One driver per phone: while a task drives the phone, a second task on it is refused at
+/// once, saying which task has it, and the first goes on to succeed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_second_task_on_a_busy_phone_is_refused_while_the_first_succeeds() {
+    let stack = Stack::start(
+        "lease",
+        script(
+            note_steps(),
+            vec![action_ok()],
+            vec![on_track()],
+            vec![really_done()],
+        ),
+        1,
+    )
+    .await;
+    let args = [
+        "--connect",
+        &stack.router.endpoint,
+        "run",
+        "--device",
+        &stack.rig.serial,
+        NOTE_TASK,
+    ];
+    let mut first = Proc::spawn("mobileuse", &args);
+    first.wait_for_line("step   1", 60).await;
+    let (success, result) = stack.run_for_result(BLUETOOTH_TASK).await;
+    assert!(!success, "the second task is refused: {result}");
+    let reason = result["reason"].as_str().unwrap_or_default();
+    assert!(
+        reason.contains("busy") && reason.contains("task-"),
+        "{reason}"
+    );
+    assert_eq!(result["steps"], 0, "it did nothing: {result}");
+    let status = within(120, "the first task", first.child.wait())
+        .await
+        .unwrap();
+    assert!(status.success(), "the first task succeeds");
+    let state = stack.rig.state().await;
+    assert_eq!(notes_titled(&state, "Groceries").len(), 1, "{state}");
+    // Its lease is given back: a third task gets the phone.
+    let (_, third) = stack.run_for_result(BLUETOOTH_TASK).await;
+    let reason = third["reason"].as_str().unwrap_or_default();
+    assert!(!reason.contains("busy"), "the phone is free again: {third}");
+}

@@ -16,9 +16,10 @@ use std::time::{Duration, Instant};
 
 use mobileuse_model::{CoordinateContract, ImageData, ModelClient};
 use mobileuse_protocol::{
-    Bus, Device, ErrorCode, ExploreReport, ExploreRequest, FrameMeta, KnowledgeItem, ServiceError,
+    Bus, Device, ErrorCode, ExploreReport, ExploreRequest, FrameMeta, KnowledgeItem, QueryError,
+    ServiceError,
 };
-use tracing::{info, info_span, Instrument};
+use tracing::{info, info_span, warn, Instrument};
 
 use crate::store::KnowledgeStore;
 use execute::Executed;
@@ -100,7 +101,12 @@ pub async fn explore(
         let budget = Duration::from_millis(request.max_duration_ms);
         let mut outcome = Outcome::default();
         let run = run(bus, models, store, settings, &request, &mut outcome);
-        let stopped_because = match tokio::time::timeout(budget, run).await {
+        let ended = tokio::time::timeout(budget, run).await;
+        let device = Device::new(bus, request.device.clone());
+        if let Err(e) = device.release(request.run_id.as_str()).await {
+            warn!("could not give the phone back (it frees itself when the explorer stops): {e}");
+        }
+        let stopped_because = match ended {
             Ok(Ok(reason)) => reason,
             Ok(Err(e)) if outcome.learned.is_empty() && outcome.steps == 0 => return Err(e),
             Ok(Err(e)) => format!("stopped by an error: {}", e.message),
@@ -133,6 +139,13 @@ async fn run(
     outcome: &mut Outcome,
 ) -> Result<String, ServiceError> {
     let device = Device::new(bus, request.device.clone());
+    // One driver per phone: a phone a task drives is not explored under it.
+    if let Err(e) = device.lease(request.run_id.as_str()).await {
+        if matches!(e.source, QueryError::Service(_)) {
+            return Err(unavailable(e.source.to_string()));
+        }
+        warn!("exploring without a lease on the phone: {e}");
+    }
     let info = device.info("explorer").await.map_err(|e| {
         unavailable(format!(
             "device {} is not available ({}); is a device bridge running? `mobileuse devices` \

@@ -21,8 +21,8 @@ use std::sync::Arc;
 
 use mobileuse_model::{CoordinateContract, ModelClient, ModelError};
 use mobileuse_protocol::{
-    Bus, Device, DeviceClock, Message, TaskEvent, TaskEventKind, TaskOutcome, TaskResult,
-    WorkerPool,
+    Bus, Device, DeviceClock, Message, QueryError, TaskEvent, TaskEventKind, TaskOutcome,
+    TaskResult, WorkerPool,
 };
 use tracing::{info, info_span, warn, Instrument};
 
@@ -84,6 +84,10 @@ pub async fn run(shared: Arc<Shared>, state: TaskState) -> TaskResult {
             }
         };
         info!(outcome = ?result.outcome, steps = result.steps, "task finished: {}", result.reason);
+        let device = Device::new(&shared.bus, state.request.device.clone());
+        if let Err(e) = device.release(state.request.task_id.as_str()).await {
+            warn!("could not give the phone back (it frees itself when this operator stops): {e}");
+        }
         let finished = Entry::Finished {
             result: result.clone(),
         };
@@ -166,6 +170,7 @@ async fn announce(bus: &Bus, state: &TaskState) {
 /// Reaches the phone, fixes the coordinate contract from its screen and retrieves K_I once.
 async fn prepare<'a>(shared: &'a Shared, state: &mut TaskState) -> Result<Ctx<'a>, TaskError> {
     let device = Device::new(&shared.bus, state.request.device.clone());
+    take_phone(&device, state.request.task_id.as_str()).await?;
     let info = device.info("operator").await.map_err(|e| {
         TaskError::Fatal(format!(
             "device {} is not available ({}); is a device bridge running and does `adb \
@@ -185,6 +190,22 @@ async fn prepare<'a>(shared: &'a Shared, state: &mut TaskState) -> Result<Ctx<'a
         knowledge::retrieve(shared, state).await?;
     }
     Ok(ctx)
+}
+
+/// Takes the phone for this task (one driver per phone): a phone another task or an
+/// exploration drives ends this task at once, saying which. A bridge without leases (an
+/// older one) lets the task go on.
+async fn take_phone(device: &Device, task: &str) -> Result<(), TaskError> {
+    match device.lease(task).await {
+        Ok(_) => Ok(()),
+        Err(e) if matches!(e.source, QueryError::Service(_)) => {
+            Err(TaskError::Fatal(e.source.to_string()))
+        }
+        Err(e) => {
+            warn!("going on without a lease on the phone: {e}");
+            Ok(())
+        }
+    }
 }
 
 /// Asks the model for the next step and journals it. `None`: the reply had no usable action

@@ -173,3 +173,21 @@ impl DeviceClock {
         })
     }
 }
+
+/// Sent to `device/{serial}/lease`: take the phone for `holder` (a task or exploration run
+/// id), or give it back. One holder drives a phone at a time; the bridge refuses the others'
+/// actions until the holder releases it or its process is gone.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LeaseRequest {
+    pub holder: String,
+    /// `true` gives the phone back (a no-op when `holder` does not hold it).
+    #[serde(default)]
+    pub release: bool,
+}
+
+/// The bridge's answer to a [`LeaseRequest`]: who holds the phone now (`None` after a
+/// release). A phone another holder has is refused with a `ServiceError` that names it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LeaseReply {
+    pub holder: Option<String>,
+}

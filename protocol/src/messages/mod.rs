@@ -63,6 +63,8 @@ messages! {
     FrameRequest => "device.frame.request",
     Frame => "device.frame",
     DeviceInfo => "device.info",
+    LeaseRequest => "device.lease.request",
+    LeaseReply => "device.lease.reply",
     ActionReflectionRequest => "reflect.action.request",
     TrajectoryReflectionRequest => "reflect.trajectory.request",
     GlobalReflectionRequest => "reflect.global.request",
