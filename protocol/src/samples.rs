@@ -258,6 +258,7 @@ pub fn all() -> Vec<Sample> {
                 }],
                 bridge: InstanceId::new("device-bridge-1").expect("valid"),
                 clock: None,
+                foreground: None,
             },
         ),
         sample(

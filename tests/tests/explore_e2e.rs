@@ -511,3 +511,69 @@ async fn the_model_picks_the_knowledge_with_knowledge_select_model() {
         "{second}"
     );
 }
+
+/// An exploration that leaves its app (Home) is brought back into it, learns nothing from
+/// that step, and the next proposal hears why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn an_exploration_that_leaves_its_app_is_brought_back() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    let script = Script::for_role(
+        "explorer",
+        vec![
+            reply(
+                "Let me look at the home screen.",
+                "Go home",
+                json!({"action": "system_button", "button": "Home"}),
+            ),
+            reply(
+                "Back in Notes; enough.",
+                "Finish",
+                json!({"action": "terminate", "status": "success"}),
+            ),
+        ],
+    )
+    .with_role(
+        "explorer_summarizer",
+        vec![ScriptEntry::reply("Knowledge: none")],
+    )
+    .with_role("explorer_critic", vec![ScriptEntry::reply("Advice: none")]);
+    let model = ScriptedModel::start(script).await.unwrap();
+    let dir = temp_dir("explore-leave");
+    let _explorer = explorer(&router, &model, &dir.join("knowledge.sqlite"), "0");
+    router.wait_for_role(Role::Explorer).await;
+    let caller = router.client(Role::Cli, "leave").await;
+    let pool = WorkerPool::new(&caller, Role::Explorer).await.unwrap();
+    assert!(pool.wait_for(1, Duration::from_secs(30)).await, "an explorer is alive");
+    let report = pool
+        .request::<ExploreRequest, ExploreReport>(
+            ExploreRequest {
+                run_id: TaskId::new("explore-leave").unwrap(),
+                device: DeviceSerial::new(rig.serial.clone()).unwrap(),
+                app: "Notes".into(),
+                max_steps: 4,
+                max_duration_ms: 60_000,
+            },
+            Duration::from_secs(90),
+        )
+        .await
+        .unwrap()
+        .reply
+        .body;
+    assert_eq!(report.steps, 2, "{report:?}");
+    let state = rig.state().await;
+    assert_eq!(
+        state["foreground"], "com.simphone.notes",
+        "back in Notes: {state}"
+    );
+    let calls = model.requests_for("explorer");
+    assert!(
+        calls[1].all_text().contains("left Notes"),
+        "the next proposal hears it left: {}",
+        calls[1].all_text()
+    );
+    assert!(
+        model.requests_for("explorer_summarizer").is_empty(),
+        "nothing learned from leaving"
+    );
+}

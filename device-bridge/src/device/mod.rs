@@ -18,7 +18,7 @@ mod ui_dump;
 use std::sync::atomic::AtomicU64;
 use std::sync::{Arc, Mutex, PoisonError};
 
-use mobileuse_protocol::{DeviceClock, DeviceInfo, DeviceSerial, Size};
+use mobileuse_protocol::{focused_package, DeviceClock, DeviceInfo, DeviceSerial, Size};
 use tracing::debug;
 
 use crate::adb::{AdbClient, AdbError, ShellOutput, ShellProtocol};
@@ -82,18 +82,22 @@ impl Device {
             .clone()
     }
 
-    /// The info with the phone's clock read now (`date +%s%z`), for an info query: the
-    /// operator tells the model the phone's date and time. A phone that does not answer in
-    /// time gives the info without a clock.
+    /// The info with the phone's clock and focused app read now, in one shell command, for
+    /// an info query: the operator tells the model the phone's date and time, the explorer
+    /// checks it is still in its app. A phone that does not answer in time gives the info
+    /// without them.
     pub async fn info_now(&self) -> DeviceInfo {
         let mut info = self.info();
-        info.clock = match self.shell_ok("date +%s%z").await {
-            Ok(text) => DeviceClock::parse(&text),
-            Err(e) => {
-                debug!(device = %self.serial, "cannot read the phone's clock: {e}");
-                None
+        match self
+            .shell_ok("date +%s%z; dumpsys window | grep mCurrentFocus")
+            .await
+        {
+            Ok(text) => {
+                info.clock = text.lines().next().and_then(DeviceClock::parse);
+                info.foreground = focused_package(&text);
             }
-        };
+            Err(e) => debug!(device = %self.serial, "cannot read the phone's clock and focus: {e}"),
+        }
         info
     }
 

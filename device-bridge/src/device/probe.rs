@@ -87,6 +87,7 @@ impl Device {
                 apps: Vec::new(),
                 bridge,
                 clock: None,
+                foreground: None,
             }),
             once,
             act_lock: tokio::sync::Mutex::new(()),

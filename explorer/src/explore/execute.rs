@@ -98,6 +98,55 @@ impl Exploration<'_> {
         }
     }
 
+    /// After a step: when the phone's focused app is no longer the explored one (a Home
+    /// press, a link to another app), Back, then if need be `open` again, brings it back, and
+    /// the next proposal hears it left. `Some` is the screen after coming back.
+    pub(super) async fn stay_in_app(&mut self) -> Result<Option<FrameMeta>, ServiceError> {
+        let Some(left_for) = self.outside_app().await else {
+            return Ok(None);
+        };
+        let app = self.request.app.clone();
+        warn!(%left_for, "the exploration left {app}; going back");
+        let back = mobileuse_protocol::Action::SystemButton {
+            button: mobileuse_protocol::SystemButton::Back,
+        };
+        let _ = self
+            .device
+            .act(action_id(self, "back"), back, SettleOptions::default())
+            .await;
+        let frame = if self.outside_app().await.is_some() {
+            self.open_app().await?
+        } else {
+            self.capture().await?
+        };
+        self.feedback = format!(
+            "Your last action left {app} (the phone showed {left_for}); you were brought back. \
+             Explore inside {app} only."
+        );
+        Ok(Some(frame))
+    }
+
+    /// The package in front when it is not the explored app's; `None` when it is, or when
+    /// the phone does not say.
+    async fn outside_app(&self) -> Option<String> {
+        let info = self.device.info("explorer").await.ok()?;
+        let front = info.foreground?;
+        let wanted = crate::apps::canonical_app(&self.request.app);
+        let label_of = |package: &str| {
+            info.apps
+                .iter()
+                .find(|a| a.package == package)
+                .and_then(|a| a.label.clone())
+                .or_else(|| {
+                    mobileuse_protocol::apps::by_package(package).map(|k| k.label.to_owned())
+                })
+        };
+        let inside = front == self.request.app
+            || label_of(&front)
+                .is_some_and(|l| crate::apps::canonical_app(&l).eq_ignore_ascii_case(&wanted));
+        (!inside).then_some(front)
+    }
+
     async fn capture(&self) -> Result<FrameMeta, ServiceError> {
         self.device
             .capture(Some(SettleOptions::default()))

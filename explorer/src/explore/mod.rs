@@ -193,6 +193,11 @@ async fn run(
                 frame = after;
             }
             Executed::Done { line, frame: after } => {
+                if let Some(back) = run.stay_in_app().await? {
+                    // Left the app: nothing learned about it from this step.
+                    frame = back;
+                    continue;
+                }
                 run.learn(
                     step,
                     (&line, &reply.parsed.thought),

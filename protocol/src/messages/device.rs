@@ -141,6 +141,21 @@ pub struct DeviceInfo {
     /// published info); `None` when the phone did not say.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clock: Option<DeviceClock>,
+    /// The package of the focused window when the bridge answered an info query (not in the
+    /// published info); `None` when the phone did not say.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub foreground: Option<String>,
+}
+
+/// The package of the focused window in `dumpsys window` output
+/// (`mCurrentFocus=Window{1a2b u0 com.android.settings/com.android.settings.Settings}`);
+/// `None` for `mCurrentFocus=null` or a window of no package.
+pub fn focused_package(dumpsys: &str) -> Option<String> {
+    let line = dumpsys.lines().find(|l| l.contains("mCurrentFocus="))?;
+    let focus = line.split("mCurrentFocus=").nth(1)?;
+    let component = focus.split_whitespace().find(|w| w.contains('/'))?;
+    let package = component.split('/').next()?.trim_start_matches('{');
+    (!package.is_empty()).then(|| package.to_owned())
 }
 
 /// A phone's clock: the time it thinks it is and its time zone's offset, so that "today" and
