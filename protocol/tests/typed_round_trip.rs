@@ -29,6 +29,8 @@ fn samples_round_trip_typed() {
             "device.frame.request" => round_trip::<FrameRequest>(&s.bytes),
             "device.frame" => round_trip::<Frame>(&s.bytes),
             "device.info" => round_trip::<DeviceInfo>(&s.bytes),
+            "device.lease.request" => round_trip::<LeaseRequest>(&s.bytes),
+            "device.lease.reply" => round_trip::<LeaseReply>(&s.bytes),
             "reflect.action.request" => round_trip::<ActionReflectionRequest>(&s.bytes),
             "reflect.trajectory.request" => round_trip::<TrajectoryReflectionRequest>(&s.bytes),
             "reflect.global.request" => round_trip::<GlobalReflectionRequest>(&s.bytes),

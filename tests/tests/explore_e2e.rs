@@ -544,7 +544,10 @@ async fn an_exploration_that_leaves_its_app_is_brought_back() {
     router.wait_for_role(Role::Explorer).await;
     let caller = router.client(Role::Cli, "leave").await;
     let pool = WorkerPool::new(&caller, Role::Explorer).await.unwrap();
-    assert!(pool.wait_for(1, Duration::from_secs(30)).await, "an explorer is alive");
+    assert!(
+        pool.wait_for(1, Duration::from_secs(30)).await,
+        "an explorer is alive"
+    );
     let report = pool
         .request::<ExploreRequest, ExploreReport>(
             ExploreRequest {

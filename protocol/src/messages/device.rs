@@ -206,3 +206,26 @@ pub struct LeaseRequest {
 pub struct LeaseReply {
     pub holder: Option<String>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_focused_package_is_read_from_dumpsys_window() {
+        let line =
+            "  mCurrentFocus=Window{1a2b3c u0 com.android.settings/com.android.settings.Settings}";
+        assert_eq!(
+            focused_package(line).as_deref(),
+            Some("com.android.settings")
+        );
+        assert_eq!(focused_package("  mCurrentFocus=null"), None);
+        assert_eq!(
+            focused_package("mCurrentFocus=Window{9f u0 PopupWindow:5e1}"),
+            None
+        );
+        assert_eq!(focused_package(""), None);
+        let clock = DeviceClock::parse("1797324300+0100").unwrap();
+        assert_eq!(clock.utc_offset_s, 3600);
+    }
+}
