@@ -48,49 +48,8 @@ pub async fn present(
     // Called inside the device span (see `bridge`); handler tasks carry it on.
     let span = tracing::Span::current();
 
-    let (lease_bus, lease_table) = (bus.clone(), leases.clone());
-    let act = serve_device(
-        bus,
-        &keys.act(&serial),
-        &device,
-        move |d, request: Envelope<ActionRequest>| {
-            let (bus, leases) = (lease_bus.clone(), lease_table.clone());
-            async move {
-                leases
-                    .allows(&bus, &d.serial, &request.body.action_id)
-                    .await?;
-                d.act(&request.sender, request.body).await.map_err(|e| {
-                    if let BridgeError::ActionIdTaken(taken) = &e {
-                        warn!(
-                            action_id = %taken.action_id,
-                            refused = %request.sender,
-                            owner = %taken.owner,
-                            "refused an action id another sender used first"
-                        );
-                    }
-                    service_error(&e)
-                })
-            }
-        },
-    )
-    .await?;
-    let lease_bus = bus.clone();
-    let lease = serve_device(
-        bus,
-        &keys.lease(&serial),
-        &device,
-        move |d, request: Envelope<LeaseRequest>| {
-            let (bus, leases) = (lease_bus.clone(), leases.clone());
-            async move {
-                let LeaseRequest { holder, release } = request.body;
-                let holder = leases
-                    .request(&bus, &d.serial, &holder, &request.sender, release)
-                    .await?;
-                Ok(LeaseReply { holder })
-            }
-        },
-    )
-    .await?;
+    let act = serve_act(bus, &device, leases.clone()).await?;
+    let lease = serve_lease(bus, &device, leases).await?;
     let capture = serve_device(
         bus,
         &keys.capture(&serial),
@@ -148,6 +107,65 @@ where
     bus.serve(key, move |request| {
         handler(device.clone(), request).instrument(span.clone())
     })
+    .await
+}
+
+/// `device/{serial}/act`: an action, unless another holder has the phone's lease.
+async fn serve_act(
+    bus: &Bus,
+    device: &Arc<Device>,
+    leases: Arc<Leases>,
+) -> Result<Service, BusError> {
+    let lease_bus = bus.clone();
+    serve_device(
+        bus,
+        &bus.keys().act(&device.serial),
+        device,
+        move |d, request: Envelope<ActionRequest>| {
+            let (bus, leases) = (lease_bus.clone(), leases.clone());
+            async move {
+                leases
+                    .allows(&bus, &d.serial, &request.body.action_id)
+                    .await?;
+                d.act(&request.sender, request.body).await.map_err(|e| {
+                    if let BridgeError::ActionIdTaken(taken) = &e {
+                        warn!(
+                            action_id = %taken.action_id,
+                            refused = %request.sender,
+                            owner = %taken.owner,
+                            "refused an action id another sender used first"
+                        );
+                    }
+                    service_error(&e)
+                })
+            }
+        },
+    )
+    .await
+}
+
+/// `device/{serial}/lease`: take the phone for a holder, or give it back.
+async fn serve_lease(
+    bus: &Bus,
+    device: &Arc<Device>,
+    leases: Arc<Leases>,
+) -> Result<Service, BusError> {
+    let lease_bus = bus.clone();
+    serve_device(
+        bus,
+        &bus.keys().lease(&device.serial),
+        device,
+        move |d, request: Envelope<LeaseRequest>| {
+            let (bus, leases) = (lease_bus.clone(), leases.clone());
+            async move {
+                let LeaseRequest { holder, release } = request.body;
+                let holder = leases
+                    .request(&bus, &d.serial, &holder, &request.sender, release)
+                    .await?;
+                Ok(LeaseReply { holder })
+            }
+        },
+    )
     .await
 }
 

@@ -129,17 +129,15 @@ pub async fn explore(
     .await
 }
 
-/// Reaches the phone, opens the app, then explores step by step; returns why it stopped.
-async fn run(
+/// The phone, taken for this run (one driver per phone), and the model's coordinate contract
+/// for its screen.
+async fn reach(
     bus: &Bus,
     models: &Models,
-    store: &Arc<Mutex<KnowledgeStore>>,
-    settings: &ExploreSettings,
     request: &ExploreRequest,
-    outcome: &mut Outcome,
-) -> Result<String, ServiceError> {
+) -> Result<(Device, CoordinateContract), ServiceError> {
     let device = Device::new(bus, request.device.clone());
-    // One driver per phone: a phone a task drives is not explored under it.
+    // A phone a task drives is not explored under it.
     if let Err(e) = device.lease(request.run_id.as_str()).await {
         if matches!(e.source, QueryError::Service(_)) {
             return Err(unavailable(e.source.to_string()));
@@ -155,6 +153,19 @@ async fn run(
     })?;
     let contract = CoordinateContract::new(models.explorer.config().family, info.screen)
         .map_err(|e| unavailable(e.to_string()))?;
+    Ok((device, contract))
+}
+
+/// Reaches the phone, opens the app, then explores step by step; returns why it stopped.
+async fn run(
+    bus: &Bus,
+    models: &Models,
+    store: &Arc<Mutex<KnowledgeStore>>,
+    settings: &ExploreSettings,
+    request: &ExploreRequest,
+    outcome: &mut Outcome,
+) -> Result<String, ServiceError> {
+    let (device, contract) = reach(bus, models, request).await?;
     let mut run = Exploration {
         models,
         store,
