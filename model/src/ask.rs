@@ -63,7 +63,14 @@ pub async fn ask_action(
         attempt += 1;
         let reply = client.chat(&messages).await?;
         usage.push(reply.usage.clone());
-        match parse_reply(&reply.text, contract) {
+        // A reply the token limit cut is never executed: its last argument (a text to type,
+        // a coordinate) may be cut too.
+        let parsed = if reply.finish_reason.as_deref() == Some("length") {
+            Err(ParseError::CutOff)
+        } else {
+            parse_reply(&reply.text, contract)
+        };
+        match parsed {
             Ok(parsed) => {
                 if !parsed.repairs.is_empty() {
                     tracing::debug!(repairs = ?parsed.repairs, "model reply repaired");

@@ -75,6 +75,8 @@ impl ModelError {
 pub enum ParseError {
     #[error("the reply was empty")]
     Empty,
+    #[error("the reply was cut off by the token limit (finish_reason: length)")]
+    CutOff,
     #[error("the reply had no <tool_call> block")]
     NoToolCall,
     #[error("the tool call is not valid JSON: {detail}")]
@@ -111,6 +113,7 @@ impl ParseError {
     pub fn kind(&self) -> &'static str {
         match self {
             ParseError::Empty => "empty",
+            ParseError::CutOff => "cut_off",
             ParseError::NoToolCall => "no_tool_call",
             ParseError::InvalidJson { .. } => "invalid_json",
             ParseError::MissingAction => "missing_action",
@@ -125,6 +128,9 @@ impl ParseError {
     pub fn message_for_model(&self) -> String {
         let what = match self {
             ParseError::Empty => "Your reply was empty.".to_string(),
+            ParseError::CutOff => "Your reply was cut off by the length limit before it ended, \
+                so none of it was executed. Keep the thought short."
+                .to_string(),
             ParseError::NoToolCall => {
                 "Your reply had no <tool_call> block, so no action can be taken.".to_string()
             }

@@ -527,3 +527,42 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
     assert_eq!(reply.text, "plain");
     assert!(reply.usage.prompt_tokens > 0 && reply.usage.completion_tokens > 0);
 }
+
+/// A reply the token limit cut (`finish_reason: length`) is never executed, even when what
+/// is left parses: the text to type may be cut too. The model is asked again and told why.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_reply_cut_off_by_the_token_limit_is_asked_again_not_executed() {
+    let cut = "Thought: Type the list.\nAction: Type the shopping list\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"type\", \"text\": \"milk, eggs, bre\"}}\n</tool_call>";
+    let server = within(
+        30,
+        "the scripted model",
+        ScriptedModel::start(Script::for_role(
+            "operator",
+            vec![
+                ScriptEntry::reply(cut).cut_off(),
+                ScriptEntry::reply(CLICK_REPLY),
+            ],
+        )),
+    )
+    .await
+    .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    let reply = within(
+        30,
+        "the step",
+        ask_action(&client, operator_request(&contract), &contract, 2),
+    )
+    .await
+    .unwrap();
+    assert_eq!(reply.attempts, 2);
+    assert_eq!(reply.rejected[0].kind(), "cut_off");
+    assert_eq!(
+        reply.action.name(),
+        "click",
+        "the cut reply's text was never typed"
+    );
+    let reask = &server.requests_for("operator")[1];
+    let correction = reask.texts().last().cloned().unwrap_or_default();
+    assert!(correction.contains("cut off"), "{correction}");
+}

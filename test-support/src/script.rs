@@ -77,12 +77,15 @@ pub struct ScriptEntry {
     pub garbage: Option<String>,
     /// Wait this long before answering.
     pub latency_ms: u64,
+    /// The reply's `finish_reason` (default `stop`; `length` is a reply the token limit cut).
+    pub finish_reason: Option<String>,
 }
 
 /// What an entry does, resolved from its fields.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum Behaviour<'a> {
-    Reply(&'a str, LogprobSpec),
+    /// The text, its log-probabilities, and the finish reason.
+    Reply(&'a str, LogprobSpec, &'a str),
     HttpError(u16),
     Hang,
     Garbage(&'a str),
@@ -115,6 +118,12 @@ impl ScriptEntry {
             garbage: Some(body.into()),
             ..Self::default()
         }
+    }
+
+    /// The same reply, marked as cut off by the token limit (`finish_reason: length`).
+    pub fn cut_off(mut self) -> Self {
+        self.finish_reason = Some("length".to_owned());
+        self
     }
 
     pub fn with_logprobs(mut self, spec: LogprobSpec) -> Self {
@@ -166,7 +175,11 @@ impl ScriptEntry {
             ));
         }
         Ok(if let Some(text) = &self.reply {
-            Behaviour::Reply(text, self.logprobs.clone().unwrap_or_default())
+            Behaviour::Reply(
+                text,
+                self.logprobs.clone().unwrap_or_default(),
+                self.finish_reason.as_deref().unwrap_or("stop"),
+            )
         } else if let Some(status) = self.http_error {
             Behaviour::HttpError(status)
         } else if self.hang {

@@ -369,9 +369,9 @@ async fn chat(
         Behaviour::Garbage(text) => {
             with_json_type(Response::new(Full::new(Bytes::from(text.to_string()))))
         }
-        Behaviour::Reply(text, spec) => json_response(
+        Behaviour::Reply(text, spec, finish) => json_response(
             StatusCode::OK,
-            &completion(&body, &model, text, &spec, index),
+            &completion(&body, &model, (text, finish), &spec, index),
         ),
     })
 }
@@ -496,7 +496,13 @@ fn scripted_error(
     response
 }
 
-fn completion(request: &Value, model: &str, text: &str, spec: &LogprobSpec, index: usize) -> Value {
+fn completion(
+    request: &Value,
+    model: &str,
+    (text, finish_reason): (&str, &str),
+    spec: &LogprobSpec,
+    index: usize,
+) -> Value {
     let tokens: Vec<(String, f64)> = match spec {
         LogprobSpec::None => Vec::new(),
         LogprobSpec::Auto {
@@ -541,7 +547,7 @@ fn completion(request: &Value, model: &str, text: &str, spec: &LogprobSpec, inde
             "index": 0,
             "message": {"role": "assistant", "content": text},
             "logprobs": logprobs,
-            "finish_reason": "stop",
+            "finish_reason": finish_reason,
         }],
         "usage": {
             "prompt_tokens": prompt_tokens,
