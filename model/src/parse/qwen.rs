@@ -122,11 +122,24 @@ fn find_ci(haystack: &str, needle: &str, from: usize) -> Option<usize> {
     (from..=hay.len() - nee.len()).find(|&i| hay[i..i + nee.len()].eq_ignore_ascii_case(nee))
 }
 
-/// Finds the tool call's JSON object in a reply: inside the first `<tool_call>` tag, or
-/// else the first bare object that looks like an action.
+/// Finds the tool call's JSON object in a reply: inside the first `<tool_call>` tag that
+/// holds an object (a tag merely named in the thought holds none and is passed over), or
+/// else the last complete bare object that looks like an action.
 fn locate_tool_call(text: &str) -> Result<Located, ParseError> {
-    match find_ci(text, OPEN_TAG, 0) {
-        Some(tag) => locate_tagged(text, tag),
+    let mut first_error = None;
+    let mut from = 0;
+    while let Some(tag) = find_ci(text, OPEN_TAG, from) {
+        match locate_tagged(text, tag) {
+            Ok(located) => return Ok(located),
+            Err(e) => {
+                first_error.get_or_insert(e);
+                from = tag + OPEN_TAG.len();
+            }
+        }
+    }
+    match first_error {
+        // Only tags without an object: a bare object after them may still be the call.
+        Some(e) => locate_bare(text).map_err(|_| e),
         None => locate_bare(text),
     }
 }
@@ -174,34 +187,42 @@ fn locate_tagged(text: &str, tag: usize) -> Result<Located, ParseError> {
     })
 }
 
-/// No tag: the first bare (or fenced) object that looks like an action.
+/// No tag: the last complete bare (or fenced) object that looks like an action — an
+/// earlier one is an action the thought quotes, not the one the model takes — or, when no
+/// object is complete, the first that looks like an action, read to the end of the reply.
 fn locate_bare(text: &str) -> Result<Located, ParseError> {
-    let mut notes = Vec::new();
+    let mut last_complete = None;
+    let mut first_unclosed = None;
     let mut from = 0;
     while let Some(rel) = text[from..].find('{') {
         let start = from + rel;
-        let balanced = balanced_end(text, start);
-        let end = balanced.unwrap_or(text.len());
-        if looks_like_action(&text[start..end]) {
-            notes.push("no <tool_call> tag; used the bare JSON object".to_string());
-            if balanced.is_none() {
-                notes.push("unclosed JSON object".to_string());
+        match balanced_end(text, start) {
+            Some(end) if looks_like_action(&text[start..end]) => {
+                last_complete = Some(start..end);
+                from = end;
             }
-            let call_start = fence_start(text, start).unwrap_or(start);
-            let end = if balanced.is_none() {
-                trim_end_fence(text, start, end)
-            } else {
-                end
-            };
-            return Ok(Located {
-                object: start..end,
-                call_start,
-                notes,
-            });
+            None if first_unclosed.is_none() && looks_like_action(&text[start..]) => {
+                first_unclosed = Some(start);
+                from = start + 1;
+            }
+            _ => from = start + 1,
         }
-        from = start + 1;
     }
-    Err(ParseError::NoToolCall)
+    let mut notes = vec!["no <tool_call> tag; used the bare JSON object".to_string()];
+    let object = match (last_complete, first_unclosed) {
+        (Some(object), _) => object,
+        (None, Some(start)) => {
+            notes.push("unclosed JSON object".to_string());
+            start..trim_end_fence(text, start, text.len())
+        }
+        (None, None) => return Err(ParseError::NoToolCall),
+    };
+    let call_start = fence_start(text, object.start).unwrap_or(object.start);
+    Ok(Located {
+        object,
+        call_start,
+        notes,
+    })
 }
 
 fn looks_like_action(candidate: &str) -> bool {
@@ -238,6 +259,27 @@ fn trim_end_fence(text: &str, start: usize, end: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_thought_that_quotes_an_old_action_does_not_make_it_run() {
+        // No tags: the last complete action counts, not one the thought quotes.
+        let text = "Thought: last time {\"action\": \"click\", \"coordinate\": [1, 1]} missed.\n\
+                    Action: Tap Save\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [900, 200]}}";
+        let found = locate_tool_call(text).unwrap();
+        assert!(
+            text[found.object.clone()].contains("[900, 200]"),
+            "{:?}",
+            &text[found.object]
+        );
+    }
+
+    #[test]
+    fn a_tag_named_in_the_thought_does_not_break_the_call_after_it() {
+        let text = "Thought: I answer with a <tool_call> as asked.\nAction: Go back\n<tool_call>\n\
+                    {\"name\": \"mobile_use\", \"arguments\": {\"action\": \"system_button\", \"button\": \"Back\"}}\n</tool_call>";
+        let found = locate_tool_call(text).unwrap();
+        assert!(text[found.object.clone()].contains("system_button"));
+    }
 
     #[test]
     fn locates_the_first_of_several_calls() {
