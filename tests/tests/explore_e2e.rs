@@ -465,7 +465,7 @@ async fn the_model_picks_the_knowledge_with_knowledge_select_model() {
         vec![ScriptEntry::reply("App: Notes\nItems: 2")],
     );
     let model = ScriptedModel::start(script).await.unwrap();
-    let _explorer = Proc::spawn(
+    let mut explorer = Proc::spawn(
         "mobileuse-explorer",
         &[
             "--connect",
@@ -480,6 +480,7 @@ async fn the_model_picks_the_knowledge_with_knowledge_select_model() {
             "model",
         ],
     );
+    explorer.wait_for_line("explorer serving", 30).await;
     router.wait_for_role(Role::Knowledge).await;
     let args = [
         "--connect",
@@ -540,7 +541,9 @@ async fn an_exploration_that_leaves_its_app_is_brought_back() {
     .with_role("explorer_critic", vec![ScriptEntry::reply("Advice: none")]);
     let model = ScriptedModel::start(script).await.unwrap();
     let dir = temp_dir("explore-leave");
-    let _explorer = explorer(&router, &model, &dir.join("knowledge.sqlite"), "0");
+    let mut explorer = explorer(&router, &model, &dir.join("knowledge.sqlite"), "0");
+    // Serving, not just alive: its queryable is declared after its liveliness token.
+    explorer.wait_for_line("explorer serving", 30).await;
     router.wait_for_role(Role::Explorer).await;
     let caller = router.client(Role::Cli, "leave").await;
     let pool = WorkerPool::new(&caller, Role::Explorer).await.unwrap();
