@@ -110,35 +110,54 @@ where
     .await
 }
 
+/// [`serve_device`] with the bus and the lease table at hand in the handler.
+async fn serve_leased<Req, Rep, F, Fut>(
+    bus: &Bus,
+    key: &str,
+    device: &Arc<Device>,
+    leases: Arc<Leases>,
+    handler: F,
+) -> Result<Service, BusError>
+where
+    Req: Message + Send + 'static,
+    Rep: Message + Send + 'static,
+    F: Fn(Arc<Device>, Bus, Arc<Leases>, Envelope<Req>) -> Fut + Send + Sync + 'static,
+    Fut: Future<Output = Result<Rep, ServiceError>> + Send + 'static,
+{
+    let owned = bus.clone();
+    serve_device(bus, key, device, move |d, request| {
+        handler(d, owned.clone(), leases.clone(), request)
+    })
+    .await
+}
+
 /// `device/{serial}/act`: an action, unless another holder has the phone's lease.
 async fn serve_act(
     bus: &Bus,
     device: &Arc<Device>,
     leases: Arc<Leases>,
 ) -> Result<Service, BusError> {
-    let lease_bus = bus.clone();
-    serve_device(
+    let key = bus.keys().act(&device.serial);
+    serve_leased(
         bus,
-        &bus.keys().act(&device.serial),
+        &key,
         device,
-        move |d, request: Envelope<ActionRequest>| {
-            let (bus, leases) = (lease_bus.clone(), leases.clone());
-            async move {
-                leases
-                    .allows(&bus, &d.serial, &request.body.action_id)
-                    .await?;
-                d.act(&request.sender, request.body).await.map_err(|e| {
-                    if let BridgeError::ActionIdTaken(taken) = &e {
-                        warn!(
-                            action_id = %taken.action_id,
-                            refused = %request.sender,
-                            owner = %taken.owner,
-                            "refused an action id another sender used first"
-                        );
-                    }
-                    service_error(&e)
-                })
-            }
+        leases,
+        |d, bus, leases, request: Envelope<ActionRequest>| async move {
+            leases
+                .allows(&bus, &d.serial, &request.body.action_id)
+                .await?;
+            d.act(&request.sender, request.body).await.map_err(|e| {
+                if let BridgeError::ActionIdTaken(taken) = &e {
+                    warn!(
+                        action_id = %taken.action_id,
+                        refused = %request.sender,
+                        owner = %taken.owner,
+                        "refused an action id another sender used first"
+                    );
+                }
+                service_error(&e)
+            })
         },
     )
     .await
@@ -150,20 +169,18 @@ async fn serve_lease(
     device: &Arc<Device>,
     leases: Arc<Leases>,
 ) -> Result<Service, BusError> {
-    let lease_bus = bus.clone();
-    serve_device(
+    let key = bus.keys().lease(&device.serial);
+    serve_leased(
         bus,
-        &bus.keys().lease(&device.serial),
+        &key,
         device,
-        move |d, request: Envelope<LeaseRequest>| {
-            let (bus, leases) = (lease_bus.clone(), leases.clone());
-            async move {
-                let LeaseRequest { holder, release } = request.body;
-                let holder = leases
-                    .request(&bus, &d.serial, &holder, &request.sender, release)
-                    .await?;
-                Ok(LeaseReply { holder })
-            }
+        leases,
+        |d, bus, leases, request: Envelope<LeaseRequest>| async move {
+            let LeaseRequest { holder, release } = request.body;
+            let holder = leases
+                .request(&bus, &d.serial, &holder, &request.sender, release)
+                .await?;
+            Ok(LeaseReply { holder })
         },
     )
     .await

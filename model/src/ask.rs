@@ -142,7 +142,8 @@ fn or_unknown(s: &str) -> &str {
     }
 }
 
-fn or_none(s: &str) -> &str {
+/// A prompt section's text, or "(none)" when it is empty.
+pub fn or_none(s: &str) -> &str {
     if s.trim().is_empty() {
         "(none)"
     } else {

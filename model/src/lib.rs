@@ -35,8 +35,8 @@ pub mod tools;
 
 pub use args::{ModelArgs, HOW_TO_CONFIGURE};
 pub use ask::{
-    ask_action, history_line, labelled_field, operator_messages, sum_usage, tool_arguments,
-    ActionReply, OperatorInputs, DEFAULT_TIPS,
+    ask_action, history_line, labelled_field, operator_messages, or_none, sum_usage,
+    tool_arguments, ActionReply, OperatorInputs, DEFAULT_TIPS,
 };
 pub use chat::{ChatMessage, ChatRole, ContentPart, ImageData, ImageMime};
 pub use client::{ChatReply, ModelClient};

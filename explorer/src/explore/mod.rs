@@ -14,6 +14,7 @@ mod propose;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+pub(super) use mobileuse_model::or_none;
 use mobileuse_model::{CoordinateContract, ImageData, ModelClient};
 use mobileuse_protocol::{
     Bus, Device, ErrorCode, ExploreReport, ExploreRequest, FrameMeta, KnowledgeItem, QueryError,
@@ -77,14 +78,6 @@ struct Exploration<'a> {
 
 fn unavailable(message: String) -> ServiceError {
     ServiceError::new(ErrorCode::Unavailable, message)
-}
-
-fn or_none(s: &str) -> &str {
-    if s.trim().is_empty() {
-        "(none)"
-    } else {
-        s
-    }
 }
 
 /// Runs one exploration; the report lists what it stored (merged duplicates included).

@@ -2,7 +2,7 @@
 //! ended in success without an `answer` gets one, written by the model from the steps, the
 //! notes, the progress and the last screenshot.
 
-use mobileuse_model::{labelled_field, ChatMessage, ImageData, PromptRole};
+use mobileuse_model::{labelled_field, or_none, ChatMessage, ImageData, PromptRole};
 use tracing::{info, warn};
 
 use super::state::TaskState;
@@ -82,14 +82,6 @@ async fn ask(ctx: &Ctx<'_>, state: &mut TaskState) -> Result<String, String> {
         return Err("the model's answer was empty".into());
     }
     Ok(answer.to_owned())
-}
-
-fn or_none(s: &str) -> &str {
-    if s.trim().is_empty() {
-        "(none)"
-    } else {
-        s
-    }
 }
 
 #[cfg(test)]
