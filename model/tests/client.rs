@@ -6,8 +6,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use mobileuse_model::{
-    ask_action, history_line, operator_messages, ApiKey, ChatMessage, CoordinateContract,
-    ImageData, ModelClient, ModelConfig, ModelError, ModelFamily, OperatorInputs,
+    ask_action, history_line, operator_messages, ActionReply, ApiKey, ChatMessage,
+    CoordinateContract, ImageData, ModelClient, ModelConfig, ModelError, ModelFamily,
+    OperatorInputs,
 };
 use mobileuse_protocol::messages::{Action, Point, Size, SystemButton};
 use mobileuse_test_support::{within, LogprobSpec, Script, ScriptEntry, ScriptedModel};
@@ -31,6 +32,22 @@ fn screen() -> Size {
 
 fn png() -> ImageData {
     ImageData::png(vec![0x89, b'P', b'N', b'G', 1, 2, 3])
+}
+
+/// The operator's call (Qwen2.5-VL, two re-asks) against a scripted model answering with
+/// `entries`; the server is returned for what it recorded.
+async fn ask_operator(
+    entries: Vec<ScriptEntry>,
+) -> (ScriptedModel, Result<ActionReply, ModelError>) {
+    let script = Script::for_role("operator", entries);
+    let server = within(30, "the scripted model", ScriptedModel::start(script))
+        .await
+        .unwrap();
+    let client = ModelClient::new(config(&server)).unwrap();
+    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
+    let request = operator_request(&contract);
+    let reply = within(30, "the step", ask_action(&client, request, &contract, 2)).await;
+    (server, reply)
 }
 
 fn operator_request(contract: &CoordinateContract) -> Vec<ChatMessage> {
@@ -261,27 +278,15 @@ async fn an_unknown_model_names_the_model_and_the_url() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
-    let server = within(30, "the step", ScriptedModel::start(Script::for_role(
-        "operator",
-        vec![
-            ScriptEntry::garbage("<html>502 Bad Gateway</html>"),
-            ScriptEntry::reply("Thought: I am not sure what to do.\nAction: think more"),
-            ScriptEntry::reply(
-                "Thought: Go back.\nAction: Press Back\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"system_button\", \"button\": \"Back\"}}\n</tool_call>",
-            ),
-        ],
-    )))
-    .await
-    .unwrap();
-    let client = ModelClient::new(config(&server)).unwrap();
-    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let reply = within(
-        30,
-        "the step",
-        ask_action(&client, operator_request(&contract), &contract, 2),
-    )
-    .await
-    .unwrap();
+    let (server, reply) = ask_operator(vec![
+        ScriptEntry::garbage("<html>502 Bad Gateway</html>"),
+        ScriptEntry::reply("Thought: I am not sure what to do.\nAction: think more"),
+        ScriptEntry::reply(
+            "Thought: Go back.\nAction: Press Back\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"system_button\", \"button\": \"Back\"}}\n</tool_call>",
+        ),
+    ])
+    .await;
+    let reply = reply.unwrap();
     assert_eq!(
         reply.action,
         Action::SystemButton {
@@ -314,30 +319,14 @@ async fn garbage_then_a_reply_without_tool_call_then_a_valid_one() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn replies_that_never_parse_end_in_an_error_not_an_action() {
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "operator",
-            vec![
-                ScriptEntry::reply("I think the task is done."),
-                ScriptEntry::reply("<tool_call>{\"action\": \"teleport\"}</tool_call>"),
-                ScriptEntry::reply("<tool_call>{\"action\": \"terminate\"}</tool_call>"),
-                ScriptEntry::reply(CLICK_REPLY),
-            ],
-        )),
-    )
-    .await
-    .unwrap();
-    let client = ModelClient::new(config(&server)).unwrap();
-    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let err = within(
-        30,
-        "the step",
-        ask_action(&client, operator_request(&contract), &contract, 2),
-    )
-    .await
-    .unwrap_err();
+    let (server, err) = ask_operator(vec![
+        ScriptEntry::reply("I think the task is done."),
+        ScriptEntry::reply("<tool_call>{\"action\": \"teleport\"}</tool_call>"),
+        ScriptEntry::reply("<tool_call>{\"action\": \"terminate\"}</tool_call>"),
+        ScriptEntry::reply(CLICK_REPLY),
+    ])
+    .await;
+    let err = err.unwrap_err();
     match err {
         ModelError::Unparseable {
             attempts,
@@ -533,28 +522,12 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
 #[tokio::test(flavor = "multi_thread")]
 async fn a_reply_cut_off_by_the_token_limit_is_asked_again_not_executed() {
     let cut = "Thought: Type the list.\nAction: Type the shopping list\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"type\", \"text\": \"milk, eggs, bre\"}}\n</tool_call>";
-    let server = within(
-        30,
-        "the scripted model",
-        ScriptedModel::start(Script::for_role(
-            "operator",
-            vec![
-                ScriptEntry::reply(cut).cut_off(),
-                ScriptEntry::reply(CLICK_REPLY),
-            ],
-        )),
-    )
-    .await
-    .unwrap();
-    let client = ModelClient::new(config(&server)).unwrap();
-    let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
-    let reply = within(
-        30,
-        "the step",
-        ask_action(&client, operator_request(&contract), &contract, 2),
-    )
-    .await
-    .unwrap();
+    let (server, reply) = ask_operator(vec![
+        ScriptEntry::reply(cut).cut_off(),
+        ScriptEntry::reply(CLICK_REPLY),
+    ])
+    .await;
+    let reply = reply.unwrap();
     assert_eq!(reply.attempts, 2);
     assert_eq!(reply.rejected[0].kind(), "cut_off");
     assert_eq!(

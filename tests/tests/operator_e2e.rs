@@ -111,34 +111,7 @@ async fn an_operator_killed_mid_action_resumes_without_acting_twice() {
     let mut first = operator(&router, &model, &journal);
     router.wait_for_role(Role::Operator).await;
 
-    let watcher = router.client(Role::Cli, "watcher").await;
-    let events = watcher
-        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
-        .await
-        .unwrap();
-    let mut run = run_task(&router, &rig.serial);
-
-    // When step 4 starts, slow the phone down so the action is still running when the
-    // operator is killed.
-    within(120, "step 4 starts", async {
-        loop {
-            let (_, event) = events.recv().await.expect("events");
-            if matches!(
-                event.unwrap().body.event,
-                TaskEventKind::StepStarted { step: 4 }
-            ) {
-                break;
-            }
-        }
-    })
-    .await;
-    rig.adb.shell(&rig.serial, "simctl fault delay 1500").await;
-    tokio::time::sleep(Duration::from_millis(2500)).await;
-    assert!(
-        mobileuse_runtime::process::kill(first.pid()),
-        "SIGKILL the operator"
-    );
-    let _ = within(10, "the operator dies", first.child.wait()).await;
+    let mut run = kill_operator_in_step_4(&router, &rig, &mut first).await;
     rig.adb.shell(&rig.serial, "simctl fault clear").await;
 
     let journal_text = std::fs::read_to_string(
@@ -186,31 +159,7 @@ async fn a_bridge_and_an_operator_killed_mid_action_still_type_the_title_once() 
     let journal = journal_dir("bridge-restart");
     let mut first = operator(&router, &model, &journal);
     router.wait_for_role(Role::Operator).await;
-    let watcher = router.client(Role::Cli, "watcher").await;
-    let events = watcher
-        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
-        .await
-        .unwrap();
-    let mut run = run_task(&router, &rig.serial);
-    within(120, "step 4 starts", async {
-        loop {
-            let (_, event) = events.recv().await.expect("events");
-            if matches!(
-                event.unwrap().body.event,
-                TaskEventKind::StepStarted { step: 4 }
-            ) {
-                break;
-            }
-        }
-    })
-    .await;
-    rig.adb.shell(&rig.serial, "simctl fault delay 1500").await;
-    tokio::time::sleep(Duration::from_millis(2500)).await;
-    assert!(
-        mobileuse_runtime::process::kill(first.pid()),
-        "SIGKILL the operator"
-    );
-    let _ = within(10, "the operator dies", first.child.wait()).await;
+    let mut run = kill_operator_in_step_4(&router, &rig, &mut first).await;
     // The bridge finishes the typing it was doing, records it, and is killed.
     within(60, "the bridge executes the typing", async {
         while !rig
@@ -241,4 +190,37 @@ async fn a_bridge_and_an_operator_killed_mid_action_still_type_the_title_once() 
         "the title was typed exactly once across the bridge's restart"
     );
     let _ = std::fs::remove_dir_all(&journal);
+}
+
+/// Starts the Groceries task on `first` and SIGKILLs that operator while step 4 (typing the
+/// title) is in flight: when the step starts the phone is slowed (`simctl fault delay`, left
+/// on for the caller to clear), so the action is still running when the operator dies.
+/// Returns the task's `mobileuse run`.
+async fn kill_operator_in_step_4(router: &Router, rig: &PhoneRig, first: &mut Proc) -> Proc {
+    let watcher = router.client(Role::Cli, "watcher").await;
+    let events = watcher
+        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
+        .await
+        .unwrap();
+    let run = run_task(router, &rig.serial);
+    within(120, "step 4 starts", async {
+        loop {
+            let (_, event) = events.recv().await.expect("events");
+            if matches!(
+                event.unwrap().body.event,
+                TaskEventKind::StepStarted { step: 4 }
+            ) {
+                break;
+            }
+        }
+    })
+    .await;
+    rig.adb.shell(&rig.serial, "simctl fault delay 1500").await;
+    tokio::time::sleep(Duration::from_millis(2500)).await;
+    assert!(
+        mobileuse_runtime::process::kill(first.pid()),
+        "SIGKILL the operator"
+    );
+    let _ = within(10, "the operator dies", first.child.wait()).await;
+    run
 }

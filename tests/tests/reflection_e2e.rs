@@ -127,6 +127,17 @@ fn script(
     script
 }
 
+/// A script whose reflectors all approve: every action checked fine, the trajectory on
+/// track, the task really done.
+fn approving(operator: Vec<ScriptEntry>) -> Script {
+    script(
+        operator,
+        vec![action_ok()],
+        vec![on_track()],
+        vec![really_done()],
+    )
+}
+
 /// Every process of a run but `mobileuse run` itself.
 struct Stack {
     router: Router,
@@ -550,17 +561,7 @@ async fn reflection_on_demand_follows_theta() {
     };
     let mut operator = confident(note_steps());
     operator.extend(confident(note_steps()));
-    let stack = Stack::start(
-        "theta",
-        script(
-            operator,
-            vec![action_ok()],
-            vec![on_track()],
-            vec![really_done()],
-        ),
-        1,
-    )
-    .await;
+    let stack = Stack::start("theta", approving(operator), 1).await;
     let reflections = stack.record_reflections().await;
 
     assert!(stack.run(NOTE_TASK, &[]).await, "first run succeeds");
@@ -791,17 +792,7 @@ async fn a_question_ends_with_its_answer() {
         "Answer 07:00",
         json!({"action": "answer", "text": "07:00"}),
     );
-    let stack = Stack::start(
-        "qa",
-        script(
-            vec![open_clock(), answer],
-            vec![action_ok()],
-            vec![on_track()],
-            vec![really_done()],
-        ),
-        1,
-    )
-    .await;
+    let stack = Stack::start("qa", approving(vec![open_clock(), answer]), 1).await;
     // "Tomorrow" is the phone's tomorrow: the operator is told the phone's date and time.
     let rig = &stack.rig;
     rig.adb
@@ -826,13 +817,8 @@ async fn a_question_ends_with_its_answer() {
         "Done",
         json!({"action": "terminate", "status": "success"}),
     );
-    let mut script = script(
-        vec![open_clock(), terminate],
-        vec![action_ok()],
-        vec![on_track()],
-        vec![really_done()],
-    )
-    .with_role("answer", vec![ok("Answer: 07:00")]);
+    let mut script =
+        approving(vec![open_clock(), terminate]).with_role("answer", vec![ok("Answer: 07:00")]);
     script.when_exhausted = Exhausted::RepeatLast;
     let stack = Stack::start("qa-step", script, 1).await;
     let (success, result) = stack.run_for_result(QUESTION).await;
@@ -867,17 +853,7 @@ async fn a_persistent_loop_fires_the_trajectory_reflector_once() {
         json!({"action": "click", "coordinate": [940, 750]}),
     ));
     operator.push(done());
-    let stack = Stack::start(
-        "cooldown",
-        script(
-            operator,
-            vec![action_ok()],
-            vec![on_track()],
-            vec![really_done()],
-        ),
-        1,
-    )
-    .await;
+    let stack = Stack::start("cooldown", approving(operator), 1).await;
     let reflections = stack.record_reflections().await;
     assert!(stack.run(BLUETOOTH_TASK, &[]).await);
     let reviews = stack.model.requests_for("trajectory_reflector");
@@ -928,17 +904,7 @@ async fn an_uncertain_verdict_never_reaches_the_next_prompt() {
 /// once, saying which task has it, and the first goes on to succeed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn a_second_task_on_a_busy_phone_is_refused_while_the_first_succeeds() {
-    let stack = Stack::start(
-        "lease",
-        script(
-            note_steps(),
-            vec![action_ok()],
-            vec![on_track()],
-            vec![really_done()],
-        ),
-        1,
-    )
-    .await;
+    let stack = Stack::start("lease", approving(note_steps()), 1).await;
     let args = [
         "--connect",
         &stack.router.endpoint,
