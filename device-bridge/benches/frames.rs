@@ -81,7 +81,12 @@ async fn main() {
             .bus
             .query::<FrameRequest, Frame>(
                 &rig.bus.keys().frame(&dev, &meta.frame_id),
-                FrameRequest { format, max_side },
+                FrameRequest {
+                    format,
+                    max_side,
+                    quality: None,
+                    size: None,
+                },
                 common::STEP,
             )
             .await
@@ -124,10 +129,7 @@ async fn main() {
             .bus
             .query::<FrameRequest, Frame>(
                 &rig.bus.keys().frame(&dev, &meta.frame_id),
-                FrameRequest {
-                    format: ImageFormat::Png,
-                    max_side: None,
-                },
+                FrameRequest::png(),
                 common::STEP,
             )
             .await

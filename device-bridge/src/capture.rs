@@ -1,5 +1,6 @@
 //! Screenshots: parsing raw `screencap` output, comparing frames for the settle wait,
-//! encoding (PNG, JPEG, raw RGBA, optional downscale) and the bounded per-device frame cache.
+//! serving a frame in the form asked (PNG, JPEG, raw RGBA; resized), each form encoded once,
+//! and the bounded per-device frame cache.
 //!
 //! Raw `screencap` (over `exec:`) sends a small header (width, height, pixel format and,
 //! from Android 9, a colour space: 16 bytes; 12 bytes before) followed by the pixels, so the
@@ -8,8 +9,8 @@
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex, PoisonError};
 
-use image::{ImageBuffer, Rgba};
-use mobileuse_protocol::{FrameId, FrameMeta, ImageFormat};
+use mobileuse_perception::encode;
+use mobileuse_protocol::{FrameId, FrameMeta, FrameRequest, ImageFormat};
 use tokio::sync::OnceCell;
 
 /// How a device's screen is captured.
@@ -53,6 +54,12 @@ pub enum CaptureError {
     Encode(String),
     #[error("{0:?} frames are not supported by this bridge; ask for png, jpeg or rgba8")]
     FormatUnavailable(ImageFormat),
+}
+
+impl From<encode::EncodeError> for CaptureError {
+    fn from(e: encode::EncodeError) -> Self {
+        CaptureError::Encode(e.to_string())
+    }
 }
 
 fn le32(bytes: &[u8], at: usize) -> u32 {
@@ -139,83 +146,62 @@ pub fn parse_png(bytes: &[u8]) -> Result<Pixels, CaptureError> {
     })
 }
 
-/// Encodes `pixels` as asked. CPU-heavy: call from `spawn_blocking`.
-pub fn encode(
-    pixels: &Pixels,
-    format: ImageFormat,
-    max_side: Option<u32>,
-) -> Result<(Vec<u8>, u32, u32), CaptureError> {
-    let image: ImageBuffer<Rgba<u8>, &[u8]> =
-        ImageBuffer::from_raw(pixels.width, pixels.height, pixels.rgba.as_slice()).ok_or_else(
-            || {
-                CaptureError::Encode(format!(
-                    "{} bytes are not a {}x{} RGBA image",
-                    pixels.rgba.len(),
-                    pixels.width,
-                    pixels.height
-                ))
-            },
-        )?;
-    let longest = pixels.width.max(pixels.height);
-    let scaled = match max_side {
-        Some(max) if max > 0 && max < longest => {
-            let w = ((u64::from(pixels.width) * u64::from(max)) / u64::from(longest)).max(1) as u32;
-            let h =
-                ((u64::from(pixels.height) * u64::from(max)) / u64::from(longest)).max(1) as u32;
-            // Area averaging: fast, and what a model's own resize would see.
-            Some(image::imageops::thumbnail(&image, w, h))
-        }
-        _ => None,
-    };
-    let (raw, width, height): (&[u8], u32, u32) = match &scaled {
-        Some(img) => (img.as_raw(), img.width(), img.height()),
-        None => (pixels.rgba.as_slice(), pixels.width, pixels.height),
-    };
-    let mut out = Vec::new();
-    match format {
-        ImageFormat::Rgba8 => out.extend_from_slice(raw),
-        ImageFormat::Png => {
-            let encoder = image::codecs::png::PngEncoder::new_with_quality(
-                &mut out,
-                image::codecs::png::CompressionType::Fast,
-                image::codecs::png::FilterType::Sub,
-            );
-            image::ImageEncoder::write_image(
-                encoder,
-                raw,
-                width,
-                height,
-                image::ExtendedColorType::Rgba8,
-            )
-            .map_err(|e| CaptureError::Encode(e.to_string()))?;
-        }
-        ImageFormat::Jpeg => {
-            // Through the image crate (optimised even in debug builds of this crate).
-            let rgba = image::RgbaImage::from_raw(width, height, raw.to_vec())
-                .ok_or_else(|| CaptureError::Encode("scaled image has the wrong size".into()))?;
-            let rgb = image::DynamicImage::ImageRgba8(rgba).into_rgb8().into_raw();
-            let encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 85);
-            image::ImageEncoder::write_image(
-                encoder,
-                &rgb,
-                width,
-                height,
-                image::ExtendedColorType::Rgb8,
-            )
-            .map_err(|e| CaptureError::Encode(e.to_string()))?;
-        }
-        ImageFormat::Webp => return Err(CaptureError::FormatUnavailable(format)),
+/// The size a request asks for: its exact `size` if any, else the frame's own; then fitted
+/// into `max_side` (never enlarged by it).
+pub fn requested_size(width: u32, height: u32, request: &FrameRequest) -> (u32, u32) {
+    let (w, h) = request
+        .size
+        .filter(|s| s.width > 0 && s.height > 0)
+        .map_or((width, height), |s| (s.width, s.height));
+    match request.max_side {
+        Some(max) => encode::fit(w, h, max),
+        None => (w, h),
     }
-    Ok((out, width, height))
 }
 
-/// One cached frame: its metadata, the pixels while they are fresh, and the lossless PNG
-/// (made in the background right after capture; the pixels are then dropped).
+/// Encodes `pixels` as `request` asks (resized first if it asks another size). CPU-heavy:
+/// call from `spawn_blocking`.
+pub fn encode(pixels: &Pixels, request: &FrameRequest) -> Result<Vec<u8>, CaptureError> {
+    let (width, height) = requested_size(pixels.width, pixels.height, request);
+    let resized;
+    let rgba = if (width, height) == (pixels.width, pixels.height) {
+        pixels.rgba.as_slice()
+    } else {
+        resized = encode::resize(&pixels.rgba, pixels.width, pixels.height, width, height)?;
+        resized.as_slice()
+    };
+    Ok(match request.format {
+        ImageFormat::Rgba8 => rgba.to_vec(),
+        ImageFormat::Png => encode::png(rgba, width, height)?,
+        ImageFormat::Jpeg => encode::jpeg(rgba, width, height, request.jpeg_quality())?,
+        ImageFormat::Webp => return Err(CaptureError::FormatUnavailable(ImageFormat::Webp)),
+    })
+}
+
+/// One encoded form of a frame: format, quality (JPEG only) and size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct VariantKey {
+    format: ImageFormat,
+    quality: u8,
+    width: u32,
+    height: u32,
+}
+
+/// How many encoded forms a frame keeps besides its PNG (the operator's and the reflectors'
+/// JPEG, a console thumbnail, ...); the oldest goes first.
+pub const VARIANTS_PER_FRAME: usize = 4;
+
+type Variant = Arc<OnceCell<Arc<Vec<u8>>>>;
+
+/// One cached frame: its metadata, the pixels while they are fresh, the lossless PNG (made
+/// in the background right after capture; the pixels are then dropped once the frame is
+/// stale) and the forms readers asked for, each encoded once however many ask.
 #[derive(Debug)]
 pub struct CachedFrame {
     pub meta: FrameMeta,
     pixels: Mutex<Option<Arc<Pixels>>>,
     png: OnceCell<Arc<Vec<u8>>>,
+    variants: Mutex<VecDeque<(VariantKey, Variant)>>,
     /// Set when newer frames push this one out of the raw window: drop the pixels once
     /// the PNG exists.
     stale: std::sync::atomic::AtomicBool,
@@ -227,6 +213,7 @@ impl CachedFrame {
             meta,
             pixels: Mutex::new(Some(pixels)),
             png: OnceCell::new(),
+            variants: Mutex::new(VecDeque::new()),
             stale: std::sync::atomic::AtomicBool::new(false),
         })
     }
@@ -238,6 +225,18 @@ impl CachedFrame {
             .clone()
     }
 
+    /// The pixels: held ones, or decoded from the PNG once they were dropped.
+    async fn pixels(&self) -> Result<Arc<Pixels>, CaptureError> {
+        if let Some(pixels) = self.fresh_pixels() {
+            return Ok(pixels);
+        }
+        let png = self.png().await?;
+        let pixels = tokio::task::spawn_blocking(move || parse_png(&png))
+            .await
+            .map_err(|e| CaptureError::Encode(e.to_string()))??;
+        Ok(Arc::new(pixels))
+    }
+
     /// The lossless PNG, encoded once (on a blocking thread).
     pub async fn png(&self) -> Result<Arc<Vec<u8>>, CaptureError> {
         self.png
@@ -246,10 +245,10 @@ impl CachedFrame {
                     CaptureError::Encode("frame pixels were dropped before encoding".into())
                 })?;
                 let encoded =
-                    tokio::task::spawn_blocking(move || encode(&pixels, ImageFormat::Png, None))
+                    tokio::task::spawn_blocking(move || encode(&pixels, &FrameRequest::png()))
                         .await
                         .map_err(|e| CaptureError::Encode(e.to_string()))??;
-                Ok(Arc::new(encoded.0))
+                Ok(Arc::new(encoded))
             })
             .await
             .cloned()
@@ -282,31 +281,71 @@ impl CachedFrame {
         self.fresh_pixels().is_some()
     }
 
-    /// The frame in `format`, downscaled to `max_side` if asked: `(bytes, width, height)`.
+    /// The cell of one encoded form, made empty if new (the oldest form beyond
+    /// [`VARIANTS_PER_FRAME`] is forgotten).
+    fn variant(&self, key: VariantKey) -> Variant {
+        let mut variants = self.variants.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some((_, cell)) = variants.iter().find(|(k, _)| *k == key) {
+            return cell.clone();
+        }
+        let cell = Variant::default();
+        variants.push_back((key, cell.clone()));
+        while variants.len() > VARIANTS_PER_FRAME {
+            variants.pop_front();
+        }
+        cell
+    }
+
+    /// How many encoded forms are kept now (besides the PNG).
+    pub fn variants(&self) -> usize {
+        self.variants
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
+    }
+
+    /// The frame in the form `request` asks: `(bytes, width, height)`. The full-size PNG is
+    /// the lossless copy every frame has; raw pixels are the held ones (or the PNG decoded);
+    /// every other form is encoded once and kept, so the second reader of a form gets the
+    /// first one's bytes.
     pub async fn render(
         &self,
-        format: ImageFormat,
-        max_side: Option<u32>,
-    ) -> Result<(Vec<u8>, u32, u32), CaptureError> {
-        let unscaled = max_side.is_none_or(|m| m >= self.meta.width.max(self.meta.height));
-        if format == ImageFormat::Png && unscaled {
-            let png = self.png().await?;
-            return Ok((png.as_ref().clone(), self.meta.width, self.meta.height));
-        }
-        let pixels = match self.fresh_pixels() {
-            Some(p) => p,
-            None => {
-                let png = self.png().await?;
-                Arc::new(
-                    tokio::task::spawn_blocking(move || parse_png(&png))
-                        .await
-                        .map_err(|e| CaptureError::Encode(e.to_string()))??,
-                )
+        request: &FrameRequest,
+    ) -> Result<(Arc<Vec<u8>>, u32, u32), CaptureError> {
+        let (width, height) = requested_size(self.meta.width, self.meta.height, request);
+        let own_size = (width, height) == (self.meta.width, self.meta.height);
+        match request.format {
+            ImageFormat::Webp => return Err(CaptureError::FormatUnavailable(request.format)),
+            ImageFormat::Png if own_size => return Ok((self.png().await?, width, height)),
+            ImageFormat::Rgba8 if own_size => {
+                let pixels = self.pixels().await?;
+                return Ok((Arc::new(pixels.rgba.clone()), width, height));
             }
+            _ => {}
+        }
+        let key = VariantKey {
+            format: request.format,
+            quality: if request.format == ImageFormat::Jpeg {
+                request.jpeg_quality()
+            } else {
+                0
+            },
+            width,
+            height,
         };
-        tokio::task::spawn_blocking(move || encode(&pixels, format, max_side))
-            .await
-            .map_err(|e| CaptureError::Encode(e.to_string()))?
+        let cell = self.variant(key);
+        let bytes = cell
+            .get_or_try_init(|| async {
+                let pixels = self.pixels().await?;
+                let request = request.clone();
+                let encoded = tokio::task::spawn_blocking(move || encode(&pixels, &request))
+                    .await
+                    .map_err(|e| CaptureError::Encode(e.to_string()))??;
+                Ok::<_, CaptureError>(Arc::new(encoded))
+            })
+            .await?
+            .clone();
+        Ok((bytes, width, height))
     }
 }
 
@@ -450,14 +489,19 @@ mod tests {
         });
         let frame = CachedFrame::new(meta("f1"), pixels.clone());
         frame.compact().await.unwrap();
-        let (png, w, h) = frame.render(ImageFormat::Png, None).await.unwrap();
+        let (png, w, h) = frame.render(&FrameRequest::png()).await.unwrap();
         assert_eq!((w, h), (4, 2));
         assert_eq!(parse_png(&png).unwrap(), *pixels, "PNG is lossless");
-        let (jpeg, _, _) = frame.render(ImageFormat::Jpeg, None).await.unwrap();
+        let (jpeg, _, _) = frame.render(&FrameRequest::jpeg(80)).await.unwrap();
         assert_eq!(&jpeg[..2], &[0xff, 0xd8]);
-        let (small, w, h) = frame.render(ImageFormat::Rgba8, Some(2)).await.unwrap();
+        let small = FrameRequest::rgba().max_side(Some(2));
+        let (small, w, h) = frame.render(&small).await.unwrap();
         assert_eq!((w, h, small.len()), (2, 1, 8));
-        assert!(frame.render(ImageFormat::Webp, None).await.is_err());
+        let webp = FrameRequest {
+            format: ImageFormat::Webp,
+            ..FrameRequest::png()
+        };
+        assert!(frame.render(&webp).await.is_err());
     }
 
     #[tokio::test(flavor = "multi_thread")]
@@ -478,8 +522,35 @@ mod tests {
         }
         let held: Vec<bool> = frames.iter().map(|f| f.holds_pixels()).collect();
         assert_eq!(held, vec![false, false, true, true]);
-        let (png, _, _) = frames[0].render(ImageFormat::Rgba8, None).await.unwrap();
-        assert_eq!(png, vec![7; 32], "old frames re-render from their PNG");
+        let (raw, _, _) = frames[0].render(&FrameRequest::rgba()).await.unwrap();
+        assert_eq!(*raw, vec![7; 32], "old frames re-render from their PNG");
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn each_form_is_encoded_once_and_a_few_are_kept() {
+        let pixels = Arc::new(Pixels {
+            width: 40,
+            height: 20,
+            rgba: (0..3200).map(|i| (i % 251) as u8).collect(),
+        });
+        let frame = CachedFrame::new(meta("f1"), pixels);
+        let jpeg = FrameRequest::jpeg(80);
+        let (a, b) = tokio::join!(frame.render(&jpeg), frame.render(&jpeg));
+        let (a, b) = (a.unwrap().0, b.unwrap().0);
+        assert!(Arc::ptr_eq(&a, &b), "two readers of one form share its bytes");
+        let sized = FrameRequest::jpeg(80).sized(Some(mobileuse_protocol::Size {
+            width: 56,
+            height: 28,
+        }));
+        let (_, w, h) = frame.render(&sized).await.unwrap();
+        assert_eq!((w, h), (56, 28), "an exact size, even a larger one");
+        for q in [10, 20, 30, 40, 50] {
+            frame.render(&FrameRequest::jpeg(q)).await.unwrap();
+        }
+        assert_eq!(frame.variants(), VARIANTS_PER_FRAME);
+        let (c, _, _) = frame.render(&FrameRequest::jpeg(80)).await.unwrap();
+        assert!(!Arc::ptr_eq(&a, &c), "the oldest form was forgotten and made again");
+        assert_eq!(*a, *c, "the same bytes again");
     }
 
     #[test]

@@ -226,10 +226,11 @@ async fn answer_frame(
         )
     })?;
     let (bytes, width, height) = cached
-        .render(request.format, request.max_side)
+        .render(&request)
         .await
         .map_err(|e| service_error(&BridgeError::Capture(e)))?;
-    debug!(%frame_id, bytes = bytes.len(), "frame served");
+    debug!(%frame_id, bytes = bytes.len(), format = ?request.format, "frame served");
+    let bytes = Arc::unwrap_or_clone(bytes);
     let mut meta = cached.meta.clone();
     meta.format = request.format;
     meta.width = width;

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context;
-use mobileuse_protocol::{Bus, Device, DeviceSerial, FrameMeta, ImageFormat};
+use mobileuse_protocol::{Bus, Device, DeviceSerial, FrameMeta, FrameRequest};
 
 #[derive(Debug, clap::Args)]
 pub struct ScreenshotArgs {
@@ -37,13 +37,13 @@ pub async fn run(bus: &Bus, args: ScreenshotArgs) -> anyhow::Result<FrameMeta> {
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    let format = if matches!(extension.as_str(), "jpg" | "jpeg") {
-        ImageFormat::Jpeg
+    let request = if matches!(extension.as_str(), "jpg" | "jpeg") {
+        FrameRequest::jpeg(FrameRequest::DEFAULT_JPEG_QUALITY)
     } else {
-        ImageFormat::Png
+        FrameRequest::png()
     };
     let frame = phone
-        .frame(&meta.frame_id, format, args.max_side)
+        .frame(&meta.frame_id, request.max_side(args.max_side))
         .await
         .with_context(|| format!("cannot fetch frame {}", meta.frame_id))?;
     tokio::fs::write(&args.output, &frame.bytes)

@@ -164,6 +164,21 @@ impl CoordinateContract {
         }
     }
 
+    /// The size the model's server shrinks the screenshot to before the model sees it, when
+    /// it shrinks it (a Qwen2.5-VL or UI-TARS `smart_resize` past its pixel budget): asking
+    /// the bridge for that size sends the model the same image in fewer bytes. `None` when
+    /// the model sees the screenshot at its own size, or nearly (`smart_resize` only rounding
+    /// each side to a multiple of 28, which the server does anyway).
+    pub fn image_size(&self) -> Option<Size> {
+        let pixels = matches!(self.family, ModelFamily::Qwen25Vl | ModelFamily::UiTars);
+        let space = self.model_space;
+        let shrinks = space.width < self.screen.width && space.height < self.screen.height;
+        (pixels && shrinks).then_some(Size {
+            width: space.width,
+            height: space.height,
+        })
+    }
+
     /// The resolution stated to the model, e.g. `1092x2408`.
     pub fn resolution(&self) -> String {
         format!("{}x{}", self.model_space.width, self.model_space.height)
@@ -259,5 +274,27 @@ mod tests {
     fn smart_resize_refuses_degenerate_images() {
         assert!(smart_resize(0, 10, 28, QWEN25_MIN_PIXELS, QWEN25_MAX_PIXELS).is_err());
         assert!(smart_resize(10, 2100, 28, QWEN25_MIN_PIXELS, QWEN25_MAX_PIXELS).is_err());
+    }
+
+    #[test]
+    fn the_image_is_asked_smaller_only_when_the_server_would_shrink_it() {
+        let phone = Size {
+            width: 1080,
+            height: 2400,
+        };
+        for family in [ModelFamily::Qwen25Vl, ModelFamily::UiTars, ModelFamily::Seed] {
+            let contract = CoordinateContract::new(family, phone).unwrap();
+            assert_eq!(contract.image_size(), None, "{family:?}: rounding only");
+        }
+        let tablet = Size {
+            width: 4000,
+            height: 4000,
+        };
+        let qwen = CoordinateContract::new(ModelFamily::Qwen25Vl, tablet).unwrap();
+        let size = qwen.image_size().expect("past the pixel budget");
+        assert_eq!((size.width, size.height), (3584, 3584));
+        assert!(u64::from(size.width * size.height) <= QWEN25_MAX_PIXELS);
+        let normalized = CoordinateContract::new(ModelFamily::Qwen3Vl, tablet).unwrap();
+        assert_eq!(normalized.image_size(), None, "relative coordinates: any size");
     }
 }

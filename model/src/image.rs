@@ -1,12 +1,16 @@
-//! How images are encoded for the model: the frames arrive as PNG from the bridge, and each
-//! role's `[ROLE.model] image` (`--model-image`, `MOBILEUSE_MODEL_IMAGE`) says what the
-//! server is sent. The resolution never changes here: the coordinate contract of the
+//! How images are encoded for the model: each role's `[ROLE.model] image` (`--model-image`,
+//! `MOBILEUSE_MODEL_IMAGE`) says what the server is sent, and the roles ask the bridge for
+//! frames already in that encoding ([`ImageEncoding::frame_request`]), so an image is
+//! encoded once, where the pixels are. The resolution never changes here: the coordinate contract of the
 //! model's family is computed on the frame's own size.
 
 use std::fmt;
 use std::str::FromStr;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use mobileuse_perception::encode;
+use mobileuse_protocol::{Frame, FrameRequest, ImageFormat};
 
 use crate::chat::{ChatMessage, ContentPart, ImageData, ImageMime};
 use crate::error::ModelError;
@@ -76,39 +80,45 @@ impl ImageEncoding {
         if self.accepts(image.mime) {
             return Ok(image.clone());
         }
-        let quality = match self {
-            ImageEncoding::Png => None,
-            ImageEncoding::Jpeg { quality } => Some(quality),
-        };
-        let decoded = image::load_from_memory(&image.bytes).map_err(|e| {
-            ModelError::Image(format!("cannot decode a {}: {e}", image.mime.as_str()))
-        })?;
-        let failed =
-            |e: &dyn std::fmt::Display| ModelError::Image(format!("cannot encode as {self}: {e}"));
-        match quality {
-            Some(quality) => {
-                let rgb = decoded.to_rgb8();
-                let (Ok(width), Ok(height)) =
-                    (u16::try_from(rgb.width()), u16::try_from(rgb.height()))
-                else {
-                    return Err(failed(&"a JPEG is at most 65535 pixels a side"));
-                };
-                let mut bytes = Vec::new();
-                let mut encoder = jpeg_encoder::Encoder::new(&mut bytes, quality);
-                encoder.set_sampling_factor(jpeg_encoder::SamplingFactor::R_4_2_0);
-                encoder.set_optimized_huffman_tables(true);
-                encoder
-                    .encode(rgb.as_raw(), width, height, jpeg_encoder::ColorType::Rgb)
-                    .map_err(|e| failed(&e))?;
-                Ok(ImageData::jpeg(bytes))
-            }
-            None => {
-                let mut out = std::io::Cursor::new(Vec::new());
-                decoded
-                    .write_to(&mut out, image::ImageFormat::Png)
-                    .map_err(|e| failed(&e))?;
-                Ok(ImageData::png(out.into_inner()))
-            }
+        let decoded = image::load_from_memory(&image.bytes)
+            .map_err(|e| {
+                ModelError::Image(format!("cannot decode a {}: {e}", image.mime.as_str()))
+            })?
+            .into_rgba8();
+        self.encode_rgba(decoded.as_raw(), decoded.width(), decoded.height())
+    }
+
+    /// RGBA pixels (e.g. a frame with boxes drawn on it) in this encoding.
+    pub fn encode_rgba(self, rgba: &[u8], width: u32, height: u32) -> Result<ImageData, ModelError> {
+        let failed = |e: encode::EncodeError| ModelError::Image(format!("cannot encode as {self}: {e}"));
+        match self {
+            ImageEncoding::Png => encode::png(rgba, width, height)
+                .map(ImageData::png)
+                .map_err(failed),
+            ImageEncoding::Jpeg { quality } => encode::jpeg(rgba, width, height, quality)
+                .map(ImageData::jpeg)
+                .map_err(failed),
+        }
+    }
+
+    /// What to ask the bridge for so that a frame arrives in this encoding and is sent on
+    /// as it is (at the frame's own size; see [`FrameRequest::sized`] for another).
+    pub fn frame_request(self) -> FrameRequest {
+        match self {
+            ImageEncoding::Png => FrameRequest::png(),
+            ImageEncoding::Jpeg { quality } => FrameRequest::jpeg(quality),
+        }
+    }
+
+    /// The image a bridge's [`Frame`] asked with [`Self::frame_request`] holds.
+    pub fn image_of(self, frame: Frame) -> Result<ImageData, ModelError> {
+        match frame.meta.format {
+            ImageFormat::Png => Ok(ImageData::png(frame.bytes)),
+            ImageFormat::Jpeg => Ok(ImageData::jpeg(frame.bytes)),
+            ImageFormat::Rgba8 => self.encode_rgba(&frame.bytes, frame.meta.width, frame.meta.height),
+            other => Err(ModelError::Image(format!(
+                "the bridge sent a {other:?} frame; ask it for {self}"
+            ))),
         }
     }
 

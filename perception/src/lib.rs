@@ -8,6 +8,8 @@
 //!   (SSE2 on x86-64, the crate's one `unsafe` call, and a portable version).
 //! - `regions` (private): runs, union-find, contour areas from 2x2 window counts, holes.
 //! - [`draw`]: [`draw_boxes`] and [`annotated_pair`].
+//! - [`encode`]: pixels to PNG and JPEG, and resizing: the project's one image encoder (the
+//!   bridge serves frames with it, the reflectors and the model client encode with it).
 //! - [`reference`]: the slow, obviously correct implementation the fast one is tested against.
 //!
 //! # The algorithm (the reference's semantics, OpenCV's numbers)
@@ -54,6 +56,7 @@
 //! phone and checks that OpenCV finds the same contours (top-level BENCH.md).
 
 pub mod draw;
+pub mod encode;
 pub mod frame;
 mod gray;
 mod mask;

@@ -10,7 +10,7 @@ use crate::bus::{Bus, QueryError};
 use crate::ids::{ActionId, DeviceSerial, FrameId};
 use crate::messages::{
     Action, ActionOutcome, ActionRequest, CaptureRequest, DeviceInfo, Frame, FrameMeta,
-    FrameRequest, Heartbeat, ImageFormat, LeaseReply, LeaseRequest, SettleOptions,
+    FrameRequest, Heartbeat, LeaseReply, LeaseRequest, SettleOptions,
 };
 
 /// How long `info`, `capture` and `frame` wait for the bridge unless told otherwise.
@@ -170,16 +170,15 @@ impl Device {
             .map_err(self.error(DeviceOp::Capture))
     }
 
-    /// A frame the bridge holds, encoded as asked (downscaled to `max_side` if given).
+    /// A frame the bridge holds, in the form asked (see [`FrameRequest`]).
     pub async fn frame(
         &self,
         frame_id: &FrameId,
-        format: ImageFormat,
-        max_side: Option<u32>,
+        request: FrameRequest,
     ) -> Result<Frame, DeviceError> {
         let key = self.bus.keys().frame(&self.serial, frame_id);
         self.bus
-            .query::<FrameRequest, Frame>(&key, FrameRequest { format, max_side }, self.deadline())
+            .query::<FrameRequest, Frame>(&key, request, self.deadline())
             .await
             .map(|env| env.body)
             .map_err(self.error(DeviceOp::Frame))
@@ -187,7 +186,7 @@ impl Device {
 
     /// A frame the bridge holds, as a full-size PNG.
     pub async fn png(&self, frame_id: &FrameId) -> Result<Vec<u8>, DeviceError> {
-        self.frame(frame_id, ImageFormat::Png, None)
+        self.frame(frame_id, FrameRequest::png())
             .await
             .map(|frame| frame.bytes)
     }

@@ -146,6 +146,9 @@ pub fn all() -> Vec<Sample> {
             execute_ms: 120,
             settle_ms: 450,
             settle_wait_ms: 105,
+            image_ms: 9,
+            image_bytes: 91_204,
+            journal_ms: 1,
         },
     };
     vec![
@@ -275,10 +278,7 @@ pub fn all() -> Vec<Sample> {
         sample(
             k.frame(&device, &frame2),
             Role::ActionReflector,
-            FrameRequest {
-                format: ImageFormat::Jpeg,
-                max_side: Some(1280),
-            },
+            FrameRequest::jpeg(85).max_side(Some(1280)),
         ),
         sample(
             k.frame(&device, &frame2),
@@ -383,6 +383,7 @@ pub fn all() -> Vec<Sample> {
                 outcome: ReflectionOutcome::Action(reflection.clone()),
                 usage: Some(usage.clone()),
                 call: None,
+                prepare_ms: 14,
             },
         ),
         sample(

@@ -1,17 +1,21 @@
 //! One reflection request to one [`ReflectionRecord`]: the frames fetched from the bridge by
-//! id, Perception for the action reflector (on a blocking thread), the role's prompt, one
-//! model call, the typed outcome with the call's usage.
+//! id (raw pixels for the action reflector's Perception, on a blocking thread; the model's
+//! encoding for the others), the role's prompt, one model call, the typed outcome with the
+//! call's usage and the time before the call left.
 
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use mobileuse_model::{model_call, ChatMessage, ImageData, ModelClient, PromptRole};
+use mobileuse_model::{
+    model_call, ChatMessage, ImageData, ImageEncoding, ModelClient, PromptRole,
+};
 use mobileuse_perception::{
     annotated_pair, changed_regions, default_status_bar_px, no_visible_change, DiffParams,
     FrameView, PixelLayout,
 };
 use mobileuse_protocol::{
-    ActionReflection, ActionReflectionRequest, Bus, Device, ErrorCode, FrameRef, GlobalReflection,
+    ActionReflection, ActionReflectionRequest, Bus, Device, ErrorCode, Frame, FrameRef,
+    FrameRequest, GlobalReflection, ImageFormat,
     GlobalReflectionRequest, ModelCall, Rect, ReflectionLevel, ReflectionOutcome, ReflectionRecord,
     ServiceError, TaskId, TrajectoryReflection, TrajectoryReflectionRequest,
 };
@@ -28,15 +32,16 @@ pub struct Reflector {
     pub table: &'static str,
 }
 
-/// What Perception found between two frames, and both frames annotated as PNG.
+/// What Perception found between two frames, and both frames annotated, in the model's
+/// encoding.
 struct Perceived {
     boxes: Vec<Rect>,
     whole_screen: bool,
     /// More changed regions than Perception boxes: none drawn, nothing said.
     too_many: bool,
     unchanged: bool,
-    before_png: Vec<u8>,
-    after_png: Vec<u8>,
+    before: ImageData,
+    after: ImageData,
 }
 
 impl Perceived {
@@ -72,32 +77,43 @@ fn internal(message: impl Into<String>) -> ServiceError {
     ServiceError::new(ErrorCode::Internal, message)
 }
 
-fn decode_rgba(png: &[u8]) -> Result<image::RgbaImage, String> {
-    image::load_from_memory(png)
-        .map(|img| img.to_rgba8())
-        .map_err(|e| format!("cannot decode a frame: {e}"))
+/// A frame's raw pixels as the bridge sent them ([`FrameRequest::rgba`]).
+fn view(frame: &Frame) -> Result<FrameView<'_>, String> {
+    if frame.meta.format != ImageFormat::Rgba8 {
+        return Err(format!(
+            "frame {} came as {:?}, not raw pixels; is the device bridge older than this reflector?",
+            frame.meta.frame_id, frame.meta.format
+        ));
+    }
+    FrameView::new(
+        &frame.bytes,
+        frame.meta.width,
+        frame.meta.height,
+        PixelLayout::Rgba8,
+    )
+    .map_err(|e| format!("frame {}: {e}", frame.meta.frame_id))
 }
 
-fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>, String> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png)
-        .map_err(|e| format!("cannot encode a frame: {e}"))?;
-    Ok(out.into_inner())
-}
-
-fn view(img: &image::RgbaImage) -> Result<FrameView<'_>, String> {
-    FrameView::new(img.as_raw(), img.width(), img.height(), PixelLayout::Rgba8)
-        .map_err(|e| e.to_string())
-}
-
-/// Perception on two PNG frames (CPU-bound: call on a blocking thread).
-fn perceive(before_png: &[u8], after_png: &[u8]) -> Result<Perceived, String> {
-    let before = decode_rgba(before_png)?;
-    let after = decode_rgba(after_png)?;
-    let (b, a) = (view(&before)?, view(&after)?);
+/// Perception on two raw frames, and both annotated in `encoding` (CPU-bound: call on a
+/// blocking thread). The two encodings run side by side.
+fn perceive(before: &Frame, after: &Frame, encoding: ImageEncoding) -> Result<Perceived, String> {
+    let (b, a) = (view(before)?, view(after)?);
     let changes = changed_regions(&b, &a, &DiffParams::default());
     let unchanged = no_visible_change(&b, &a, default_status_bar_px(b.height()));
     let (before_boxed, after_boxed) = annotated_pair(&b, &a, &changes.boxes);
+    let encode = |img: &image::RgbaImage| {
+        encoding
+            .encode_rgba(img.as_raw(), img.width(), img.height())
+            .map_err(|e| e.to_string())
+    };
+    let (before, after) = std::thread::scope(|scope| {
+        let before = scope.spawn(|| encode(&before_boxed));
+        let after = encode(&after_boxed);
+        let before = before
+            .join()
+            .unwrap_or_else(|_| Err("the encoder stopped".to_owned()));
+        (before, after)
+    });
     Ok(Perceived {
         boxes: changes
             .boxes
@@ -112,8 +128,8 @@ fn perceive(before_png: &[u8], after_png: &[u8]) -> Result<Perceived, String> {
         whole_screen: changes.whole_screen,
         too_many: changes.too_many,
         unchanged,
-        before_png: encode_png(&before_boxed)?,
-        after_png: encode_png(&after_boxed)?,
+        before: before?,
+        after: after?,
     })
 }
 
@@ -124,10 +140,11 @@ impl Reflector {
             .ok_or_else(|| unconfigured(self.table))
     }
 
-    async fn frame(&self, frame: &FrameRef) -> Result<Vec<u8>, ServiceError> {
+    /// One frame from the bridge that holds it, in the form asked.
+    async fn frame(&self, frame: &FrameRef, request: FrameRequest) -> Result<Frame, ServiceError> {
         Device::new(&self.bus, frame.device.clone())
             .with_timeout(self.frame_timeout)
-            .png(&frame.frame_id)
+            .frame(&frame.frame_id, request)
             .await
             .map_err(|e| {
                 ServiceError::new(
@@ -140,27 +157,41 @@ impl Reflector {
             })
     }
 
-    async fn frames(&self, frames: &[FrameRef]) -> Result<Vec<Vec<u8>>, ServiceError> {
-        futures::future::try_join_all(frames.iter().map(|f| self.frame(f))).await
+    /// The frames as the model is sent them (asked in its encoding: the bridge encodes each
+    /// once).
+    async fn images(&self, frames: &[FrameRef]) -> Result<Vec<ImageData>, ServiceError> {
+        let encoding = self.model()?.config().image;
+        let fetched = futures::future::try_join_all(
+            frames
+                .iter()
+                .map(|f| self.frame(f, encoding.frame_request())),
+        )
+        .await?;
+        fetched
+            .into_iter()
+            .map(|frame| encoding.image_of(frame).map_err(|e| internal(e.to_string())))
+            .collect()
     }
 
-    /// One model call with the prompt and the images; the reply text and the call as a run
-    /// record keeps it.
+    /// One model call with the prompt and the images; the reply text, the call as a run
+    /// record keeps it, and the time from `arrived` until the call left.
     async fn ask(
         &self,
         prompt: String,
-        images: Vec<Vec<u8>>,
-    ) -> Result<(String, ModelCall), ServiceError> {
+        images: Vec<ImageData>,
+        arrived: Instant,
+    ) -> Result<(String, ModelCall, u32), ServiceError> {
         let model = self.model()?;
-        let message = ChatMessage::user_with_images(prompt, images.into_iter().map(ImageData::png));
-        let started = std::time::Instant::now();
+        let message = ChatMessage::user_with_images(prompt, images);
+        let prepare_ms = u32::try_from(arrived.elapsed().as_millis()).unwrap_or(u32::MAX);
+        let started = Instant::now();
         let messages = std::slice::from_ref(&message);
         let reply = model
             .chat(messages)
             .await
             .map_err(|e| internal(format!("the {} model call failed: {e}", self.table)))?;
         let call = model_call(messages, &reply, started.elapsed());
-        Ok((reply.text, call))
+        Ok((reply.text, call, prepare_ms))
     }
 
     fn record(
@@ -169,7 +200,7 @@ impl Reflector {
         step: u32,
         level: ReflectionLevel,
         outcome: ReflectionOutcome,
-        call: ModelCall,
+        (call, prepare_ms): (ModelCall, u32),
     ) -> ReflectionRecord {
         let usage = call.usage();
         debug!(
@@ -187,6 +218,7 @@ impl Reflector {
             outcome,
             usage: Some(usage),
             call: Some(call),
+            prepare_ms,
         }
     }
 
@@ -196,14 +228,16 @@ impl Reflector {
         request: ActionReflectionRequest,
     ) -> Result<ReflectionRecord, ServiceError> {
         let span = info_span!("action_reflection", task_id = %request.task_id, step = request.step);
+        let arrived = Instant::now();
         async move {
-            self.model()?;
-            let mut pngs = self
-                .frames(&[request.before.clone(), request.after.clone()])
-                .await?;
-            let after = pngs.pop().unwrap_or_default();
-            let before = pngs.pop().unwrap_or_default();
-            let perceived = tokio::task::spawn_blocking(move || perceive(&before, &after))
+            let encoding = self.model()?.config().image;
+            let (before, after) = futures::future::try_join(
+                self.frame(&request.before, FrameRequest::rgba()),
+                self.frame(&request.after, FrameRequest::rgba()),
+            )
+            .await?;
+            let perceived =
+                tokio::task::spawn_blocking(move || perceive(&before, &after, encoding))
                 .await
                 .map_err(|e| internal(format!("perception stopped: {e}")))?
                 .map_err(internal)?;
@@ -216,12 +250,8 @@ impl Reflector {
                     ("perception", &perceived.describe()),
                 ])
                 .map_err(|e| internal(e.to_string()))?;
-            let (reply, call) = self
-                .ask(
-                    prompt,
-                    vec![perceived.before_png.clone(), perceived.after_png.clone()],
-                )
-                .await?;
+            let images = vec![perceived.before.clone(), perceived.after.clone()];
+            let (reply, call, prepare_ms) = self.ask(prompt, images, arrived).await?;
             let (verdict, error) = verdict::action(&reply);
             let error = error.or_else(|| match verdict {
                 mobileuse_protocol::ActionVerdict::Success => None,
@@ -236,7 +266,7 @@ impl Reflector {
                     error,
                     changed: perceived.boxes,
                 }),
-                call,
+                (call, prepare_ms),
             ))
         }
         .instrument(span)
@@ -250,9 +280,9 @@ impl Reflector {
     ) -> Result<ReflectionRecord, ServiceError> {
         let span =
             info_span!("trajectory_reflection", task_id = %request.task_id, step = request.step);
+        let arrived = Instant::now();
         async move {
-            self.model()?;
-            let frames = self.frames(&request.frames).await?;
+            let frames = self.images(&request.frames).await?;
             let prompt = PromptRole::TrajectoryReflector
                 .render(&[
                     ("trigger", &text::trigger(&request.trigger)),
@@ -261,7 +291,7 @@ impl Reflector {
                     ("recent_steps", &text::steps(&request.recent)),
                 ])
                 .map_err(|e| internal(e.to_string()))?;
-            let (reply, call) = self.ask(prompt, frames).await?;
+            let (reply, call, prepare_ms) = self.ask(prompt, frames, arrived).await?;
             let (verdict, advice) = verdict::trajectory(&reply);
             Ok(self.record(
                 request.task_id,
@@ -272,7 +302,7 @@ impl Reflector {
                     advice,
                     trigger: request.trigger,
                 }),
-                call,
+                (call, prepare_ms),
             ))
         }
         .instrument(span)
@@ -285,9 +315,9 @@ impl Reflector {
         request: GlobalReflectionRequest,
     ) -> Result<ReflectionRecord, ServiceError> {
         let span = info_span!("global_reflection", task_id = %request.task_id, step = request.step);
+        let arrived = Instant::now();
         async move {
-            self.model()?;
-            let frames = self.frames(&request.frames).await?;
+            let frames = self.images(&request.frames).await?;
             let claim = format!(
                 "At step {} the agent sent `terminate` with status success: it says the task is done.",
                 request.step
@@ -300,14 +330,14 @@ impl Reflector {
                     ("history", &text::steps(&request.history)),
                 ])
                 .map_err(|e| internal(e.to_string()))?;
-            let (reply, call) = self.ask(prompt, frames).await?;
+            let (reply, call, prepare_ms) = self.ask(prompt, frames, arrived).await?;
             let (verdict, reason) = verdict::global(&reply);
             Ok(self.record(
                 request.task_id,
                 request.step,
                 ReflectionLevel::Global,
                 ReflectionOutcome::Global(GlobalReflection { verdict, reason }),
-                call,
+                (call, prepare_ms),
             ))
         }
         .instrument(span)

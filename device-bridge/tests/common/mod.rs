@@ -249,7 +249,12 @@ impl Rig {
         self.bus
             .query::<FrameRequest, Frame>(
                 &self.bus.keys().frame(&serial, &meta.frame_id),
-                FrameRequest { format, max_side },
+                FrameRequest {
+                    format,
+                    max_side,
+                    quality: None,
+                    size: None,
+                },
                 STEP,
             )
             .await

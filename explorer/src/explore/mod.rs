@@ -224,12 +224,18 @@ fn unchanged(before: &FrameMeta, after: &FrameMeta) -> bool {
 }
 
 impl Exploration<'_> {
-    /// A frame the bridge holds, as the models see it.
+    /// A frame the bridge holds, as the models see it: asked in the exploring model's
+    /// encoding (the reviewer's client re-encodes it if its own differs).
     async fn fetch(&self, frame: &FrameMeta) -> Result<ImageData, ServiceError> {
-        self.device
-            .png(&frame.frame_id)
+        let encoding = self.models.explorer.config().image;
+        let request = encoding.frame_request().sized(self.contract.image_size());
+        let served = self
+            .device
+            .frame(&frame.frame_id, request)
             .await
-            .map(ImageData::png)
+            .map_err(|e| unavailable(e.to_string()))?;
+        encoding
+            .image_of(served)
             .map_err(|e| unavailable(e.to_string()))
     }
 }

@@ -26,7 +26,7 @@ use axum::routing::{get, post};
 use axum::{Json, Router};
 use mobileuse_protocol::limits::{MAX_HISTORY_STEPS, MAX_INSTRUCTION_CHARS};
 use mobileuse_protocol::{
-    Device, DeviceSerial, FrameId, ImageFormat, TaskId, TaskOptions, TaskRequest,
+    Device, DeviceSerial, FrameId, FrameRequest, TaskId, TaskOptions, TaskRequest,
 };
 use mobileuse_recorder::record::Record;
 use serde::Deserialize;
@@ -132,7 +132,7 @@ async fn screen(State(console): Shared, Path(text): Path<String>) -> ApiResult<R
         .await
         .map_err(|e| ApiError::bus(&anyhow::Error::new(e)))?;
     let frame = device
-        .frame(&meta.frame_id, ImageFormat::Png, Some(SCREEN_SIDE))
+        .frame(&meta.frame_id, FrameRequest::png().max_side(Some(SCREEN_SIDE)))
         .await
         .map_err(|e| ApiError::bus(&anyhow::Error::new(e)))?;
     Ok(png(frame.bytes))
@@ -146,7 +146,7 @@ async fn frame(
     let device = Device::new(&console.bus, serial(&text)?).with_timeout(FRAME_WAIT);
     let frame_id = FrameId::new(frame_id).map_err(|e| ApiError::bad(format!("frame id: {e}")))?;
     let frame = device
-        .frame(&frame_id, ImageFormat::Png, Some(SCREEN_SIDE))
+        .frame(&frame_id, FrameRequest::png().max_side(Some(SCREEN_SIDE)))
         .await
         .map_err(|e| ApiError::not_found(crate::error_text(&anyhow::Error::new(e))))?;
     Ok(png(frame.bytes))

@@ -2,7 +2,7 @@
 //! ended in success without an `answer` gets one, written by the model from the steps, the
 //! notes, the progress and the last screenshot.
 
-use mobileuse_model::{labelled_field, model_call, or_none, ChatMessage, ImageData, PromptRole};
+use mobileuse_model::{labelled_field, model_call, or_none, ChatMessage, PromptRole};
 use mobileuse_protocol::Role;
 use tracing::{info, warn};
 
@@ -64,8 +64,8 @@ async fn ask(ctx: &Ctx<'_>, state: &mut TaskState) -> Result<String, String> {
         .map_err(|e| e.to_string())?;
     let mut images = Vec::new();
     if let Some(frame) = &state.frame {
-        match ctx.device.png(&frame.frame_id).await {
-            Ok(png) => images.push(ImageData::png(png)),
+        match super::device::model_image(ctx, frame).await {
+            Ok(image) => images.push(image),
             Err(e) => info!("the answer step goes on without the last screenshot: {e}"),
         }
     }

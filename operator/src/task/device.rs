@@ -4,6 +4,9 @@
 use mobileuse_protocol::{
     ActionOutcome, ActionStatus, FrameMeta, SettleOptions, StepExecution, StepTimings,
 };
+use std::time::Instant;
+
+use mobileuse_model::ImageData;
 use tracing::{info, warn};
 
 use super::state::TaskState;
@@ -18,27 +21,54 @@ pub(super) async fn capture(ctx: &Ctx<'_>) -> Result<FrameMeta, TaskError> {
         .map_err(|e| TaskError::Fatal(e.to_string()))
 }
 
-/// The frame the next step plans from, with its PNG. When the bridge no longer holds it
-/// (its cache moved on while the task was paused, or the bridge restarted before a resume),
-/// a fresh screenshot is taken instead: the phone's screen now is what the model must see.
+/// A frame as the model is sent it: asked of the bridge in the model's image encoding and,
+/// for a family whose server would shrink the screenshot, at the size it would shrink it to,
+/// so the image is encoded once, by the bridge, and passed on as it came.
+pub(super) async fn model_image(ctx: &Ctx<'_>, frame: &FrameMeta) -> Result<ImageData, String> {
+    let encoding = ctx.shared.model.config().image;
+    let request = encoding
+        .frame_request()
+        .sized(ctx.contract.image_size());
+    let served = ctx
+        .device
+        .frame(&frame.frame_id, request)
+        .await
+        .map_err(|e| e.to_string())?;
+    encoding.image_of(served).map_err(|e| e.to_string())
+}
+
+/// The frame the next step plans from, as the model is sent it; the time that took and its
+/// bytes go to `state.planning`. When the bridge no longer holds the frame (its cache moved
+/// on while the task was paused, or the bridge restarted before a resume), a fresh
+/// screenshot is taken instead: the phone's screen now is what the model must see.
 pub(super) async fn current_screen(
     ctx: &Ctx<'_>,
     state: &mut TaskState,
-) -> Result<(FrameMeta, Vec<u8>), TaskError> {
+) -> Result<(FrameMeta, ImageData), TaskError> {
+    let started = Instant::now();
+    let mut screen = None;
     if let Some(frame) = state.frame.clone() {
-        match ctx.device.png(&frame.frame_id).await {
-            Ok(png) => return Ok((frame, png)),
+        match model_image(ctx, &frame).await {
+            Ok(image) => screen = Some((frame, image)),
             Err(e) => info!("the last screenshot is gone ({e}); taking a fresh one"),
         }
     }
-    let frame = capture(ctx).await?;
-    state.frame = Some(frame.clone());
-    let png = ctx
-        .device
-        .png(&frame.frame_id)
-        .await
-        .map_err(|e| TaskError::Fatal(e.to_string()))?;
-    Ok((frame, png))
+    let (frame, image) = match screen {
+        Some(screen) => screen,
+        None => {
+            let frame = capture(ctx).await?;
+            state.frame = Some(frame.clone());
+            let image = model_image(ctx, &frame).await.map_err(TaskError::Fatal)?;
+            (frame, image)
+        }
+    };
+    state.planning.image_ms = millis(started.elapsed());
+    state.planning.image_bytes = u32::try_from(image.bytes.len()).unwrap_or(u32::MAX);
+    Ok((frame, image))
+}
+
+pub(super) fn millis(elapsed: std::time::Duration) -> u32 {
+    u32::try_from(elapsed.as_millis()).unwrap_or(u32::MAX)
 }
 
 /// How a planned action went: what happened, the screen after it, and feedback for the
@@ -85,7 +115,7 @@ pub(super) async fn execute(ctx: &Ctx<'_>, planned: &Planned) -> Result<Executed
         )
         .await;
     let mut timings = StepTimings {
-        act_ms: u32::try_from(started.elapsed().as_millis()).unwrap_or(u32::MAX),
+        act_ms: millis(started.elapsed()),
         ..StepTimings::default()
     };
     if let Ok(outcome) = &outcome {

@@ -267,10 +267,12 @@ async fn plan_step(
         Ok(planned) => {
             *unparseable_rounds = 0;
             let entry = Entry::Planned(planned.clone());
+            let started = std::time::Instant::now();
             ctx.shared
                 .journal
                 .append(&state.request.task_id, &entry)
                 .await?;
+            state.planning.journal_ms = device::millis(started.elapsed());
             Ok(Some(planned))
         }
         Err(ModelError::Unparseable {

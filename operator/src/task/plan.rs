@@ -18,7 +18,7 @@ use crate::journal::Planned;
 pub(super) async fn plan(
     ctx: &Ctx<'_>,
     state: &mut TaskState,
-    (frame_before, png): (FrameMeta, Vec<u8>),
+    (frame_before, image): (FrameMeta, ImageData),
 ) -> Result<Planned, ModelError> {
     let shared = ctx.shared;
     let contract = &ctx.contract;
@@ -35,7 +35,7 @@ pub(super) async fn plan(
             .unwrap_or_default(),
         tips: shared.config.tips.clone(),
     };
-    let messages = operator_messages(&inputs, contract, ImageData::png(png))?;
+    let messages = operator_messages(&inputs, contract, image)?;
     let reply = ask_action(&shared.model, messages, contract, shared.config.max_reasks).await?;
     let usage = reply.total_usage();
     let model_ms = reply.calls.iter().map(|c| c.latency_ms).sum();

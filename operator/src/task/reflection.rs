@@ -36,6 +36,7 @@ pub(super) async fn skip(
         },
         usage: None,
         call: None,
+        prepare_ms: 0,
     };
     let key = shared.bus.keys().reflection(task_id, step, level);
     publish(shared, &key, record).await;

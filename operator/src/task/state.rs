@@ -3,7 +3,7 @@
 
 use mobileuse_protocol::{
     Action, ActionId, FrameMeta, InstanceId, KnowledgeItem, ModelUsage, StepRecord, StepSummary,
-    TaskCounters, TaskOutcome, TaskRequest, TaskResult,
+    StepTimings, TaskCounters, TaskOutcome, TaskRequest, TaskResult,
 };
 
 use crate::journal::{Done, Entry, Planned};
@@ -32,6 +32,9 @@ pub struct TaskState {
     /// The operator instance that accepted the task, from the journal (`None` in journals
     /// written before it was recorded).
     accepted_by: Option<InstanceId>,
+    /// What planning the current step cost outside the model (its screenshot and journal
+    /// times), for the step's outcome record; not journaled.
+    pub(super) planning: StepTimings,
 }
 
 impl TaskState {
@@ -53,6 +56,7 @@ impl TaskState {
             resumed_from: None,
             knowledge: None,
             accepted_by: None,
+            planning: StepTimings::default(),
         }
     }
 

@@ -100,6 +100,9 @@ fn outcome_record(state: &TaskState, planned: &Planned, executed: &Executed) -> 
         duplicate: executed.duplicate,
         timings: StepTimings {
             model_ms: planned.model_ms,
+            image_ms: state.planning.image_ms,
+            image_bytes: state.planning.image_bytes,
+            journal_ms: state.planning.journal_ms,
             ..executed.timings.clone()
         },
     }

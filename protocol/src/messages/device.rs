@@ -113,12 +113,70 @@ pub struct FrameMeta {
     pub content_hash: Option<u64>,
 }
 
-/// Sent to `device/{serial}/frame/{frame_id}`: the encoding the caller wants.
+/// Sent to `device/{serial}/frame/{frame_id}`: the form the caller wants the frame in. The
+/// bridge makes each form once per frame and keeps it, so readers that want the same form
+/// (the operator and the recorder, two reflectors) share one encoding.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FrameRequest {
     pub format: ImageFormat,
     /// Downscale so that the longer side is at most this many pixels (never upscale).
     pub max_side: Option<u32>,
+    /// JPEG quality, 1..=100 (`None`: [`FrameRequest::DEFAULT_JPEG_QUALITY`]); ignored by
+    /// the other formats. Absent from bridges and callers that predate it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quality: Option<u8>,
+    /// Exactly this size (e.g. the model family's own input size), before `max_side`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<Size>,
+}
+
+impl FrameRequest {
+    /// The JPEG quality when a request names none: what a model is sent by default.
+    pub const DEFAULT_JPEG_QUALITY: u8 = 80;
+
+    /// The lossless PNG at the frame's own size.
+    pub fn png() -> Self {
+        Self::of(ImageFormat::Png)
+    }
+
+    /// The raw RGBA pixels at the frame's own size (for Perception: no decode, no loss).
+    pub fn rgba() -> Self {
+        Self::of(ImageFormat::Rgba8)
+    }
+
+    /// A JPEG at `quality` at the frame's own size.
+    pub fn jpeg(quality: u8) -> Self {
+        FrameRequest {
+            quality: Some(quality),
+            ..Self::of(ImageFormat::Jpeg)
+        }
+    }
+
+    fn of(format: ImageFormat) -> Self {
+        FrameRequest {
+            format,
+            max_side: None,
+            quality: None,
+            size: None,
+        }
+    }
+
+    /// The same, downscaled so that its longer side is at most `max_side`.
+    pub fn max_side(self, max_side: Option<u32>) -> Self {
+        FrameRequest { max_side, ..self }
+    }
+
+    /// The same, resized to exactly `size`.
+    pub fn sized(self, size: Option<Size>) -> Self {
+        FrameRequest { size, ..self }
+    }
+
+    /// The JPEG quality this request means.
+    pub fn jpeg_quality(&self) -> u8 {
+        self.quality
+            .unwrap_or(Self::DEFAULT_JPEG_QUALITY)
+            .clamp(1, 100)
+    }
 }
 
 /// A screenshot with its pixels.

@@ -92,6 +92,17 @@ pub struct StepTimings {
     /// Of `settle_ms`, the bridge's pauses between captures (0 from bridges that predate it).
     #[serde(default)]
     pub settle_wait_ms: u32,
+    /// Getting the screenshot the step was planned from in the model's encoding (the frame
+    /// query to the bridge, its encoding there included); 0 from operators that predate it.
+    #[serde(default)]
+    pub image_ms: u32,
+    /// The bytes of that screenshot as the model was sent it.
+    #[serde(default)]
+    pub image_bytes: u32,
+    /// Writing the step's plan to the journal before its action ran (the step's done entry
+    /// is written after this record is published).
+    #[serde(default)]
+    pub journal_ms: u32,
 }
 
 /// Published by the operator on `task/{task_id}/step/{n}/outcome` once a step's action ran:

@@ -165,4 +165,9 @@ pub struct ReflectionRecord {
     /// operator moves it into a [`crate::ModelCallRecord`] before it publishes this record.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub call: Option<super::ModelCall>,
+    /// From the request's arrival at the reflector until its model request left: fetching
+    /// the frames, Perception, drawing and encoding the images (0 from reflectors that
+    /// predate it, and for outcomes without a model call).
+    #[serde(default)]
+    pub prepare_ms: u32,
 }
