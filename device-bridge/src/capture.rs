@@ -296,6 +296,14 @@ impl CachedFrame {
         cell
     }
 
+    /// Forgets the encoded forms (the frame left the variant window).
+    pub fn forget_variants(&self) {
+        self.variants
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clear();
+    }
+
     /// How many encoded forms are kept now (besides the PNG).
     pub fn variants(&self) -> usize {
         self.variants
@@ -353,8 +361,14 @@ impl CachedFrame {
 /// so re-encoding them (JPEG, downscaled) skips a PNG decode.
 pub const RAW_WINDOW_FRAMES: usize = 2;
 
+/// Frames that keep their encoded forms besides the PNG: the last steps' after-frames, which
+/// the trajectory and global reflectors send their models; older frames keep only the PNG
+/// (a form asked of one again is made again from it).
+pub const VARIANT_WINDOW_FRAMES: usize = 16;
+
 /// The last `capacity` frames of one device, by id; the newest [`RAW_WINDOW_FRAMES`] keep
-/// their pixels, older ones only their PNG.
+/// their pixels, the newest [`VARIANT_WINDOW_FRAMES`] their encoded forms, older ones only
+/// their PNG.
 #[derive(Debug)]
 pub struct FrameCache {
     capacity: usize,
@@ -389,6 +403,15 @@ impl FrameCache {
             .and_then(|id| inner.frames.get(id))
         {
             old.mark_stale();
+        }
+        if let Some(old) = inner
+            .order
+            .len()
+            .checked_sub(VARIANT_WINDOW_FRAMES + 1)
+            .and_then(|i| inner.order.get(i))
+            .and_then(|id| inner.frames.get(id))
+        {
+            old.forget_variants();
         }
         while inner.order.len() > self.capacity {
             if let Some(old) = inner.order.pop_front() {
@@ -537,7 +560,10 @@ mod tests {
         let jpeg = FrameRequest::jpeg(80);
         let (a, b) = tokio::join!(frame.render(&jpeg), frame.render(&jpeg));
         let (a, b) = (a.unwrap().0, b.unwrap().0);
-        assert!(Arc::ptr_eq(&a, &b), "two readers of one form share its bytes");
+        assert!(
+            Arc::ptr_eq(&a, &b),
+            "two readers of one form share its bytes"
+        );
         let sized = FrameRequest::jpeg(80).sized(Some(mobileuse_protocol::Size {
             width: 56,
             height: 28,
@@ -549,8 +575,36 @@ mod tests {
         }
         assert_eq!(frame.variants(), VARIANTS_PER_FRAME);
         let (c, _, _) = frame.render(&FrameRequest::jpeg(80)).await.unwrap();
-        assert!(!Arc::ptr_eq(&a, &c), "the oldest form was forgotten and made again");
+        assert!(
+            !Arc::ptr_eq(&a, &c),
+            "the oldest form was forgotten and made again"
+        );
         assert_eq!(*a, *c, "the same bytes again");
+    }
+
+    #[tokio::test(flavor = "multi_thread")]
+    async fn old_frames_keep_only_their_png() {
+        let cache = FrameCache::new(64);
+        let px = Arc::new(Pixels {
+            width: 4,
+            height: 2,
+            rgba: vec![9; 32],
+        });
+        let mut frames = Vec::new();
+        for n in 0..VARIANT_WINDOW_FRAMES {
+            let frame = CachedFrame::new(meta(&format!("f{n}")), px.clone());
+            cache.insert(frame.clone());
+            frame.render(&FrameRequest::jpeg(80)).await.unwrap();
+            frames.push(frame);
+        }
+        let kept: Vec<usize> = frames.iter().map(|f| f.variants()).collect();
+        assert_eq!(kept[0], 1, "the oldest is still in the window");
+        let next = CachedFrame::new(meta("next"), px.clone());
+        cache.insert(next);
+        assert_eq!(frames[0].variants(), 0, "left the window: its JPEG is gone");
+        assert_eq!(frames[1].variants(), 1);
+        let (png, _, _) = frames[0].render(&FrameRequest::png()).await.unwrap();
+        assert_eq!(parse_png(&png).unwrap().rgba, vec![9; 32], "its PNG stays");
     }
 
     #[test]

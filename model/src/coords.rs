@@ -282,7 +282,11 @@ mod tests {
             width: 1080,
             height: 2400,
         };
-        for family in [ModelFamily::Qwen25Vl, ModelFamily::UiTars, ModelFamily::Seed] {
+        for family in [
+            ModelFamily::Qwen25Vl,
+            ModelFamily::UiTars,
+            ModelFamily::Seed,
+        ] {
             let contract = CoordinateContract::new(family, phone).unwrap();
             assert_eq!(contract.image_size(), None, "{family:?}: rounding only");
         }
@@ -295,6 +299,10 @@ mod tests {
         assert_eq!((size.width, size.height), (3584, 3584));
         assert!(u64::from(size.width * size.height) <= QWEN25_MAX_PIXELS);
         let normalized = CoordinateContract::new(ModelFamily::Qwen3Vl, tablet).unwrap();
-        assert_eq!(normalized.image_size(), None, "relative coordinates: any size");
+        assert_eq!(
+            normalized.image_size(),
+            None,
+            "relative coordinates: any size"
+        );
     }
 }

@@ -89,8 +89,14 @@ impl ImageEncoding {
     }
 
     /// RGBA pixels (e.g. a frame with boxes drawn on it) in this encoding.
-    pub fn encode_rgba(self, rgba: &[u8], width: u32, height: u32) -> Result<ImageData, ModelError> {
-        let failed = |e: encode::EncodeError| ModelError::Image(format!("cannot encode as {self}: {e}"));
+    pub fn encode_rgba(
+        self,
+        rgba: &[u8],
+        width: u32,
+        height: u32,
+    ) -> Result<ImageData, ModelError> {
+        let failed =
+            |e: encode::EncodeError| ModelError::Image(format!("cannot encode as {self}: {e}"));
         match self {
             ImageEncoding::Png => encode::png(rgba, width, height)
                 .map(ImageData::png)
@@ -115,7 +121,9 @@ impl ImageEncoding {
         match frame.meta.format {
             ImageFormat::Png => Ok(ImageData::png(frame.bytes)),
             ImageFormat::Jpeg => Ok(ImageData::jpeg(frame.bytes)),
-            ImageFormat::Rgba8 => self.encode_rgba(&frame.bytes, frame.meta.width, frame.meta.height),
+            ImageFormat::Rgba8 => {
+                self.encode_rgba(&frame.bytes, frame.meta.width, frame.meta.height)
+            }
             other => Err(ModelError::Image(format!(
                 "the bridge sent a {other:?} frame; ask it for {self}"
             ))),

@@ -94,8 +94,8 @@ pub fn resize(
     if (to_width, to_height) == (width, height) {
         return Ok(rgba.to_vec());
     }
-    let image: ImageBuffer<Rgba<u8>, &[u8]> = ImageBuffer::from_raw(width, height, rgba)
-        .ok_or(EncodeError::WrongSize {
+    let image: ImageBuffer<Rgba<u8>, &[u8]> =
+        ImageBuffer::from_raw(width, height, rgba).ok_or(EncodeError::WrongSize {
             len: rgba.len(),
             width,
             height,
@@ -157,7 +157,12 @@ mod tests {
         let rgba = screen(160, 240);
         let good = jpeg(&rgba, 160, 240, 95).unwrap();
         let small = jpeg(&rgba, 160, 240, 30).unwrap();
-        assert!(small.len() < good.len(), "{} >= {}", small.len(), good.len());
+        assert!(
+            small.len() < good.len(),
+            "{} >= {}",
+            small.len(),
+            good.len()
+        );
         // Read back with jpeg-decoder: the image crate's own decoder (zune-jpeg 0.5) gets the
         // colours of a 4:2:0 JPEG with optimized Huffman tables wrong, though libjpeg-turbo
         // (OpenCV), Pillow and browsers read the same file right.
@@ -195,8 +200,14 @@ mod tests {
     fn resizing_keeps_the_same_size_and_makes_the_asked_one() {
         let rgba = screen(100, 200);
         assert_eq!(resize(&rgba, 100, 200, 100, 200).unwrap(), rgba);
-        assert_eq!(resize(&rgba, 100, 200, 50, 100).unwrap().len(), 50 * 100 * 4);
-        assert_eq!(resize(&rgba, 100, 200, 112, 224).unwrap().len(), 112 * 224 * 4);
+        assert_eq!(
+            resize(&rgba, 100, 200, 50, 100).unwrap().len(),
+            50 * 100 * 4
+        );
+        assert_eq!(
+            resize(&rgba, 100, 200, 112, 224).unwrap().len(),
+            112 * 224 * 4
+        );
         assert!(resize(&rgba, 100, 200, 0, 10).is_err());
     }
 

@@ -6,18 +6,16 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use mobileuse_model::{
-    model_call, ChatMessage, ImageData, ImageEncoding, ModelClient, PromptRole,
-};
+use mobileuse_model::{model_call, ChatMessage, ImageData, ImageEncoding, ModelClient, PromptRole};
 use mobileuse_perception::{
     annotated_pair, changed_regions, default_status_bar_px, no_visible_change, DiffParams,
     FrameView, PixelLayout,
 };
 use mobileuse_protocol::{
     ActionReflection, ActionReflectionRequest, Bus, Device, ErrorCode, Frame, FrameRef,
-    FrameRequest, GlobalReflection, ImageFormat,
-    GlobalReflectionRequest, ModelCall, Rect, ReflectionLevel, ReflectionOutcome, ReflectionRecord,
-    ServiceError, TaskId, TrajectoryReflection, TrajectoryReflectionRequest,
+    FrameRequest, GlobalReflection, GlobalReflectionRequest, ImageFormat, ModelCall, Rect,
+    ReflectionLevel, ReflectionOutcome, ReflectionRecord, ServiceError, TaskId,
+    TrajectoryReflection, TrajectoryReflectionRequest,
 };
 use tracing::{debug, info_span, Instrument};
 
@@ -169,7 +167,11 @@ impl Reflector {
         .await?;
         fetched
             .into_iter()
-            .map(|frame| encoding.image_of(frame).map_err(|e| internal(e.to_string())))
+            .map(|frame| {
+                encoding
+                    .image_of(frame)
+                    .map_err(|e| internal(e.to_string()))
+            })
             .collect()
     }
 
@@ -238,9 +240,9 @@ impl Reflector {
             .await?;
             let perceived =
                 tokio::task::spawn_blocking(move || perceive(&before, &after, encoding))
-                .await
-                .map_err(|e| internal(format!("perception stopped: {e}")))?
-                .map_err(internal)?;
+                    .await
+                    .map_err(|e| internal(format!("perception stopped: {e}")))?
+                    .map_err(internal)?;
             let prompt = PromptRole::ActionReflector
                 .render(&[
                     ("instruction", &request.instruction),

@@ -132,7 +132,10 @@ async fn screen(State(console): Shared, Path(text): Path<String>) -> ApiResult<R
         .await
         .map_err(|e| ApiError::bus(&anyhow::Error::new(e)))?;
     let frame = device
-        .frame(&meta.frame_id, FrameRequest::png().max_side(Some(SCREEN_SIDE)))
+        .frame(
+            &meta.frame_id,
+            FrameRequest::png().max_side(Some(SCREEN_SIDE)),
+        )
         .await
         .map_err(|e| ApiError::bus(&anyhow::Error::new(e)))?;
     Ok(png(frame.bytes))

@@ -26,9 +26,7 @@ pub(super) async fn capture(ctx: &Ctx<'_>) -> Result<FrameMeta, TaskError> {
 /// so the image is encoded once, by the bridge, and passed on as it came.
 pub(super) async fn model_image(ctx: &Ctx<'_>, frame: &FrameMeta) -> Result<ImageData, String> {
     let encoding = ctx.shared.model.config().image;
-    let request = encoding
-        .frame_request()
-        .sized(ctx.contract.image_size());
+    let request = encoding.frame_request().sized(ctx.contract.image_size());
     let served = ctx
         .device
         .frame(&frame.frame_id, request)
