@@ -50,14 +50,10 @@ async fn creates_the_note_and_the_phone_holds_it() {
         // Sent as JPEG (the default `image = "jpeg:80"`), at the screen's own resolution,
         // within the 160 KB a screenshot may cost.
         let url = &r.image_urls()[0];
-        let b64 = url
-            .strip_prefix("data:image/jpeg;base64,")
-            .unwrap_or_else(|| panic!("not a JPEG: {}", &url[..40.min(url.len())]));
-        let bytes = base64::Engine::decode(&base64::engine::general_purpose::STANDARD, b64)
-            .expect("base64");
-        assert!(bytes.len() <= 160 * 1024, "{} bytes per image", bytes.len());
-        let shown = image::load_from_memory(&bytes).expect("a JPEG the model can read");
-        assert_eq!((shown.width(), shown.height()), (1080, 2400));
+        let bytes = (url.len() - "data:image/jpeg;base64,".len()) * 3 / 4;
+        assert!(bytes <= 160 * 1024, "{bytes} bytes per image");
+        let (width, height, _) = mobileuse_e2e::jpeg_sent(url);
+        assert_eq!((width, height), (1080, 2400));
         assert!(r.all_text().contains(INSTRUCTION));
         assert!(
             r.all_text().contains("1092x2408"),

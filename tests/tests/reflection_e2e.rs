@@ -9,7 +9,10 @@ use std::time::Duration;
 
 use mobileuse_e2e::script::reply;
 use mobileuse_e2e::{within, PhoneRig, Proc, Router};
-use mobileuse_protocol::{ReflectionLevel, ReflectionOutcome, ReflectionRecord, Role, WorkerPool};
+use mobileuse_protocol::{
+    Message, ReflectionLevel, ReflectionOutcome, ReflectionRecord, Role, StepOutcomeRecord,
+    WorkerPool,
+};
 use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
 
@@ -267,12 +270,17 @@ impl Stack {
 
     /// Every reflection record published on the bus from now on.
     async fn record_reflections(&self) -> Arc<Mutex<Vec<ReflectionRecord>>> {
-        let watcher = self.router.client(Role::Cli, "reflection-watcher").await;
+        self.record::<ReflectionRecord>().await
+    }
+
+    /// Every message of kind `T` published on the bus from now on.
+    async fn record<T: Message + Send + Sync + 'static>(&self) -> Arc<Mutex<Vec<T>>> {
+        let watcher = self.router.client(Role::Cli, "record-watcher").await;
         let subscription = watcher
-            .subscribe::<ReflectionRecord>(&watcher.keys().everything())
+            .subscribe::<T>(&watcher.keys().everything())
             .await
             .unwrap();
-        let seen: Arc<Mutex<Vec<ReflectionRecord>>> = Arc::default();
+        let seen: Arc<Mutex<Vec<T>>> = Arc::default();
         let sink = seen.clone();
         tokio::spawn(async move {
             let _watcher = watcher;
@@ -340,6 +348,8 @@ async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
         1,
     )
     .await;
+    let reflections = stack.record_reflections().await;
+    let outcomes = stack.record::<StepOutcomeRecord>().await;
     assert!(
         stack.run(NOTE_TASK, &[]).await,
         "mobileuse run exits 0 on success"
@@ -381,11 +391,59 @@ async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
         "before and after screenshots"
     );
     assert!(checks[3].all_text().contains("Type Groceries"));
+    let text = checks[3].all_text();
+    let boxes = text
+        .split_once("boxed in red): ")
+        .unwrap_or_else(|| panic!("the model is told where Perception found changes: {text}"))
+        .1;
+    // The first box, `[x1,y1][x2,y2]`: its top edge is drawn in red on both frames the
+    // model sees, which the bridge served as raw pixels and the reflector encoded once.
+    let corners: Vec<u32> = boxes
+        .split(['[', ']', ','])
+        .filter_map(|n| n.trim().parse().ok())
+        .take(4)
+        .collect();
+    let [x1, y1, x2, _] = corners[..] else {
+        panic!("no box in {boxes}");
+    };
+    for url in checks[3].image_urls() {
+        let bytes = (url.len() - "data:image/jpeg;base64,".len()) * 3 / 4;
+        assert!(bytes <= 160 * 1024, "{bytes} bytes per image");
+        let (width, height, rgb) = mobileuse_e2e::jpeg_sent(&url);
+        assert_eq!((width, height), (1080, 2400), "the screen's own size");
+        let at = ((y1 + 1) * width + (x1 + x2) / 2) as usize * 3;
+        let (r, g, b) = (rgb[at], rgb[at + 1], rgb[at + 2]);
+        assert!(
+            r > 180 && g < 90 && b < 90,
+            "the box's edge is red: {r},{g},{b}"
+        );
+    }
+    // What each step and check cost outside the model, as the records say.
+    let actions: Vec<ReflectionRecord> = reflections
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|r| matches!(r.outcome, ReflectionOutcome::Action(_)))
+        .cloned()
+        .collect();
+    assert_eq!(actions.len(), 9, "{actions:?}");
     assert!(
-        checks[3].all_text().contains("Changed regions"),
-        "the model is told where Perception found changes: {}",
-        checks[3].all_text()
+        actions
+            .iter()
+            .all(|r| r.prepare_ms > 0 && r.prepare_ms < 10_000),
+        "each check says how long it took before its model call: {:?}",
+        actions.iter().map(|r| r.prepare_ms).collect::<Vec<_>>()
     );
+    let outcomes = outcomes.lock().unwrap().clone();
+    assert_eq!(outcomes.len(), 10, "one outcome per step");
+    for o in &outcomes {
+        let t = &o.timings;
+        assert!(
+            t.image_ms > 0 && t.image_bytes > 20_000 && t.image_bytes <= 160 * 1024,
+            "step {}: the screenshot's fetch and size are recorded: {t:?}",
+            o.step
+        );
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
