@@ -381,6 +381,14 @@ struct CacheInner {
     frames: HashMap<FrameId, Arc<CachedFrame>>,
 }
 
+impl CacheInner {
+    /// The frame that the newest insert pushed out of the newest `window`.
+    fn just_left(&self, window: usize) -> Option<&Arc<CachedFrame>> {
+        let i = self.order.len().checked_sub(window + 1)?;
+        self.frames.get(self.order.get(i)?)
+    }
+}
+
 impl FrameCache {
     pub fn new(capacity: usize) -> FrameCache {
         FrameCache {
@@ -395,22 +403,10 @@ impl FrameCache {
         if inner.frames.insert(id.clone(), frame).is_none() {
             inner.order.push_back(id);
         }
-        if let Some(old) = inner
-            .order
-            .len()
-            .checked_sub(RAW_WINDOW_FRAMES + 1)
-            .and_then(|i| inner.order.get(i))
-            .and_then(|id| inner.frames.get(id))
-        {
+        if let Some(old) = inner.just_left(RAW_WINDOW_FRAMES) {
             old.mark_stale();
         }
-        if let Some(old) = inner
-            .order
-            .len()
-            .checked_sub(VARIANT_WINDOW_FRAMES + 1)
-            .and_then(|i| inner.order.get(i))
-            .and_then(|id| inner.frames.get(id))
-        {
+        if let Some(old) = inner.just_left(VARIANT_WINDOW_FRAMES) {
             old.forget_variants();
         }
         while inner.order.len() > self.capacity {

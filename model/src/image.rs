@@ -10,7 +10,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use mobileuse_perception::encode;
-use mobileuse_protocol::{Frame, FrameRequest, ImageFormat};
+use mobileuse_protocol::{Device, Frame, FrameId, FrameRequest, ImageFormat, Size};
 
 use crate::chat::{ChatMessage, ContentPart, ImageData, ImageMime};
 use crate::error::ModelError;
@@ -80,12 +80,10 @@ impl ImageEncoding {
         if self.accepts(image.mime) {
             return Ok(image.clone());
         }
-        let decoded = image::load_from_memory(&image.bytes)
-            .map_err(|e| {
-                ModelError::Image(format!("cannot decode a {}: {e}", image.mime.as_str()))
-            })?
-            .into_rgba8();
-        self.encode_rgba(decoded.as_raw(), decoded.width(), decoded.height())
+        let decoded = encode::decode(&image.bytes).map_err(|e| {
+            ModelError::Image(format!("cannot decode a {}: {e}", image.mime.as_str()))
+        })?;
+        self.encode_rgba(&decoded.rgba, decoded.width, decoded.height)
     }
 
     /// RGBA pixels (e.g. a frame with boxes drawn on it) in this encoding.
@@ -114,6 +112,24 @@ impl ImageEncoding {
             ImageEncoding::Png => FrameRequest::png(),
             ImageEncoding::Jpeg { quality } => FrameRequest::jpeg(quality),
         }
+    }
+
+    /// A frame the bridge holds, as a model with this encoding is sent it: asked of the
+    /// bridge in this encoding (at `size`, when the model's server would shrink it to that),
+    /// so the image is encoded once, next to the pixels, and sent on as it came. The error
+    /// says which frame and why.
+    pub async fn fetch(
+        self,
+        device: &Device,
+        frame_id: &FrameId,
+        size: Option<Size>,
+    ) -> Result<ImageData, String> {
+        let request = self.frame_request().sized(size);
+        let served = device
+            .frame(frame_id, request)
+            .await
+            .map_err(|e| format!("cannot fetch frame {frame_id} from its device bridge: {e}"))?;
+        self.image_of(served).map_err(|e| e.to_string())
     }
 
     /// The image a bridge's [`Frame`] asked with [`Self::frame_request`] holds.
@@ -214,12 +230,19 @@ mod tests {
             .encode(&original)
             .unwrap();
         assert_eq!(jpeg.mime, ImageMime::Jpeg);
-        let back = image::load_from_memory(&jpeg.bytes).unwrap();
-        assert_eq!((back.width(), back.height()), (1080, 2400));
+        let back = encode::decode(&jpeg.bytes).unwrap();
+        assert_eq!((back.width, back.height), (1080, 2400));
         let same = ImageEncoding::Png.encode(&original).unwrap();
         assert_eq!(same, original);
         let png_again = ImageEncoding::Png.encode(&jpeg).unwrap();
         assert_eq!(png_again.mime, ImageMime::Png);
+        // The colours survive the trip (the first band is a pale blue, not a green).
+        let pixels = encode::decode(&png_again.bytes).unwrap();
+        let first = &pixels.rgba[..4];
+        assert!(
+            first[0].abs_diff(240) < 8 && first[1].abs_diff(240) < 8 && first[2].abs_diff(250) < 8,
+            "{first:?}"
+        );
     }
 
     #[test]

@@ -17,6 +17,52 @@ pub enum EncodeError {
     Quality(u8),
     #[error("cannot encode the image: {0}")]
     Encoder(String),
+    #[error("cannot decode the image: {0}")]
+    Decoder(String),
+}
+
+/// Decoded pixels: width, height and RGBA bytes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Decoded {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+/// A PNG or JPEG file back to RGBA pixels. JPEGs go through jpeg-decoder: the image crate's
+/// own decoder (zune-jpeg 0.5) gets the colours of a 4:2:0 JPEG with optimized Huffman
+/// tables, the kind [`jpeg`] writes, wrong, though libjpeg-turbo, Pillow and browsers read
+/// the same file right.
+pub fn decode(bytes: &[u8]) -> Result<Decoded, EncodeError> {
+    let failed = |e: &dyn std::fmt::Display| EncodeError::Decoder(e.to_string());
+    if !bytes.starts_with(&[0xff, 0xd8]) {
+        let image = image::load_from_memory(bytes)
+            .map_err(|e| failed(&e))?
+            .into_rgba8();
+        return Ok(Decoded {
+            width: image.width(),
+            height: image.height(),
+            rgba: image.into_raw(),
+        });
+    }
+    let mut decoder = jpeg_decoder::Decoder::new(bytes);
+    let pixels = decoder.decode().map_err(|e| failed(&e))?;
+    let info = decoder
+        .info()
+        .ok_or_else(|| failed(&"a JPEG without a header"))?;
+    let rgba = match info.pixel_format {
+        jpeg_decoder::PixelFormat::RGB24 => pixels
+            .chunks_exact(3)
+            .flat_map(|p| [p[0], p[1], p[2], 255])
+            .collect(),
+        jpeg_decoder::PixelFormat::L8 => pixels.iter().flat_map(|&v| [v, v, v, 255]).collect(),
+        other => return Err(failed(&format!("{other:?} JPEGs are not read"))),
+    };
+    Ok(Decoded {
+        width: u32::from(info.width),
+        height: u32::from(info.height),
+        rgba,
+    })
 }
 
 fn check(rgba: &[u8], width: u32, height: u32) -> Result<(), EncodeError> {
@@ -147,9 +193,14 @@ mod tests {
     fn a_png_decodes_to_the_same_pixels() {
         let rgba = screen(64, 100);
         let png = png(&rgba, 64, 100).unwrap();
-        let back = image::load_from_memory(&png).unwrap().into_rgba8();
-        assert_eq!((back.width(), back.height()), (64, 100));
-        assert_eq!(back.into_raw(), rgba);
+        let back = decode(&png).unwrap();
+        assert_eq!((back.width, back.height), (64, 100));
+        assert_eq!(back.rgba, rgba);
+        assert!(matches!(
+            decode(&[0xff, 0xd8, 1]),
+            Err(EncodeError::Decoder(_))
+        ));
+        assert!(matches!(decode(b"nope"), Err(EncodeError::Decoder(_))));
     }
 
     #[test]
@@ -163,21 +214,15 @@ mod tests {
             small.len(),
             good.len()
         );
-        // Read back with jpeg-decoder: the image crate's own decoder (zune-jpeg 0.5) gets the
-        // colours of a 4:2:0 JPEG with optimized Huffman tables wrong, though libjpeg-turbo
-        // (OpenCV), Pillow and browsers read the same file right.
-        let mut decoder = jpeg_decoder::Decoder::new(good.as_slice());
-        let back = decoder.decode().unwrap();
-        let info = decoder.info().unwrap();
-        assert_eq!((info.width, info.height), (160, 240));
-        assert_eq!(info.pixel_format, jpeg_decoder::PixelFormat::RGB24);
-        let rgb = rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]);
+        let back = decode(&good).unwrap();
+        assert_eq!((back.width, back.height), (160, 240));
         let off: u64 = back
+            .rgba
             .iter()
-            .zip(rgb)
-            .map(|(a, b)| u64::from(a.abs_diff(b)))
+            .zip(&rgba)
+            .map(|(a, b)| u64::from(a.abs_diff(*b)))
             .sum();
-        let mean = off as f64 / back.len() as f64;
+        let mean = off as f64 / rgba.len() as f64;
         assert!(mean < 6.0, "mean difference {mean}");
     }
 

@@ -556,18 +556,18 @@ impl PhoneRig {
 pub mod plan_player;
 
 /// An image the model was sent as a `data:image/jpeg;base64,` URL: its width, height and RGB
-/// pixels, read with jpeg-decoder (the image crate's decoder misreads the colours of the
-/// 4:2:0 JPEGs with optimized Huffman tables the project sends; model servers' libjpeg and
-/// Pillow read them right). Panics with what was sent instead when it is no JPEG.
+/// pixels (read with `perception::encode::decode`, as a model server's libjpeg would). Panics with what was sent instead when it is no JPEG.
 pub fn jpeg_sent(url: &str) -> (u32, u32, Vec<u8>) {
     let b64 = url
         .strip_prefix("data:image/jpeg;base64,")
         .unwrap_or_else(|| panic!("not a JPEG: {}", &url[..40.min(url.len())]));
     let bytes =
         base64::Engine::decode(&base64::engine::general_purpose::STANDARD, b64).expect("base64");
-    let mut decoder = jpeg_decoder::Decoder::new(bytes.as_slice());
-    let pixels = decoder.decode().expect("a JPEG a model can read");
-    let info = decoder.info().expect("JPEG header");
-    assert_eq!(info.pixel_format, jpeg_decoder::PixelFormat::RGB24);
-    (u32::from(info.width), u32::from(info.height), pixels)
+    let decoded = mobileuse_perception::encode::decode(&bytes).expect("a JPEG a model can read");
+    let rgb = decoded
+        .rgba
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    (decoded.width, decoded.height, rgb)
 }

@@ -228,14 +228,9 @@ impl Exploration<'_> {
     /// encoding (the reviewer's client re-encodes it if its own differs).
     async fn fetch(&self, frame: &FrameMeta) -> Result<ImageData, ServiceError> {
         let encoding = self.models.explorer.config().image;
-        let request = encoding.frame_request().sized(self.contract.image_size());
-        let served = self
-            .device
-            .frame(&frame.frame_id, request)
-            .await
-            .map_err(|e| unavailable(e.to_string()))?;
         encoding
-            .image_of(served)
-            .map_err(|e| unavailable(e.to_string()))
+            .fetch(&self.device, &frame.frame_id, self.contract.image_size())
+            .await
+            .map_err(unavailable)
     }
 }

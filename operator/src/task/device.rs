@@ -26,13 +26,9 @@ pub(super) async fn capture(ctx: &Ctx<'_>) -> Result<FrameMeta, TaskError> {
 /// so the image is encoded once, by the bridge, and passed on as it came.
 pub(super) async fn model_image(ctx: &Ctx<'_>, frame: &FrameMeta) -> Result<ImageData, String> {
     let encoding = ctx.shared.model.config().image;
-    let request = encoding.frame_request().sized(ctx.contract.image_size());
-    let served = ctx
-        .device
-        .frame(&frame.frame_id, request)
+    encoding
+        .fetch(&ctx.device, &frame.frame_id, ctx.contract.image_size())
         .await
-        .map_err(|e| e.to_string())?;
-    encoding.image_of(served).map_err(|e| e.to_string())
 }
 
 /// The frame the next step plans from, as the model is sent it; the time that took and its
