@@ -1,10 +1,11 @@
 //! The scale bench (issue 17): one stack, many simulated phones, many reflectors.
 //!
-//! Every process is a real release binary: one Zenoh router (`mobileuse router`), one device
-//! bridge serving every phone (`--adb-connect` for each), one operator, the three reflectors,
-//! the progressor and the recorder, N `simphone` processes behind one private adb server,
-//! and `mobileuse-scripted-model` answering every call after a fixed delay, each task from
-//! its own copy of the script (per-task cursors). One task per phone, all submitted at once.
+//! Every process is a real release binary, started by [`mobileuse_e2e::bench::Rig`]: one Zenoh
+//! router (`mobileuse router`), one device bridge serving every phone (`--adb-connect` for
+//! each), one operator, the three reflectors, the progressor and the recorder, N `simphone`
+//! processes behind one private adb server, and `mobileuse-scripted-model` answering every
+//! call after a fixed delay, each task from its own copy of the script (per-task cursors).
+//! One task per phone, all submitted at once.
 //!
 //! 1. Scale: N = 1, 10, 25, 50 phones, the Groceries task (9 steps), every model call 1 s:
 //!    tasks per minute, step time, time outside the model per step (the bridge's own time,
@@ -19,121 +20,17 @@
 //! `MOBILEUSE_BENCH_REFLECTORS` (`1,2,4`), `MOBILEUSE_BENCH_REFLECTION_PHONES` (`8`),
 //! `MOBILEUSE_BENCH_MODEL_MS` (`1000`), `MOBILEUSE_BENCH_REFLECTOR_MS` (`2000`) change it.
 
-use std::collections::BTreeMap;
-use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use mobileuse_e2e::groceries::{note_steps, INSTRUCTION};
-use mobileuse_e2e::{client_config, free_port, within, AdbServer, Proc, TempDir};
-use mobileuse_protocol::{
-    Bus, DeviceSerial, InstanceId, ModelCallRecord, ReflectionLevel, ReflectionOutcome,
-    ReflectionRecord, Role, StepOutcomeRecord, TaskAccepted, TaskEvent, TaskEventKind, TaskId,
-    TaskOptions, TaskOutcome, TaskRequest, WorkerPool,
+use mobileuse_e2e::bench::{
+    env_list, env_num, listen, load_average, mean, pct, recorded_requests, submit, task_options,
+    wait_for_tasks, Board, Rig, Setup,
 };
-use mobileuse_test_support::{Cursors, Exhausted, Script, ScriptEntry};
-
-/// The model name the stack is given (`auto` reads the Qwen2.5-VL family from it).
-const MODEL: &str = "qwen2.5-vl-scripted";
-
-fn env_list(name: &str, default: &str) -> Vec<usize> {
-    std::env::var(name)
-        .unwrap_or_else(|_| default.to_owned())
-        .split(',')
-        .filter_map(|s| s.trim().parse().ok())
-        .collect()
-}
-
-fn env_num(name: &str, default: u64) -> u64 {
-    std::env::var(name)
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(default)
-}
-
-/// Which run: the task, the options, how many action reflectors with a model each.
-#[derive(Clone, Copy)]
-struct Setup {
-    phones: usize,
-    /// Action-reflector instances; 0: one, on the shared model.
-    own_reflector_models: usize,
-    short_task: bool,
-    theta: f64,
-    model_ms: u64,
-    reflector_ms: u64,
-}
-
-/// The operator's replies: the Groceries task, or its first 4 steps and `terminate`.
-fn operator_script(short: bool, model_ms: u64) -> Vec<ScriptEntry> {
-    let steps = note_steps();
-    let chosen: Vec<ScriptEntry> = if short {
-        let last = steps.last().cloned().into_iter();
-        steps.iter().take(4).cloned().chain(last).collect()
-    } else {
-        steps
-    };
-    chosen.into_iter().map(|e| e.latency(model_ms)).collect()
-}
-
-fn shared_script(setup: &Setup) -> Script {
-    let reply = |text: &str| vec![ScriptEntry::reply(text).latency(setup.model_ms)];
-    let mut script = Script::for_role(
-        "operator",
-        operator_script(setup.short_task, setup.model_ms),
-    )
-    .with_role("action_reflector", reply("Verdict: success\nError: none"))
-    .with_role(
-        "trajectory_reflector",
-        reply("Verdict: on_track\nAdvice: none"),
-    )
-    .with_role(
-        "global_reflector",
-        reply("Verdict: done\nReason: it is done"),
-    )
-    .with_role(
-        "progressor",
-        reply("Progress: The agent is making the note."),
-    );
-    script.when_exhausted = Exhausted::RepeatLast;
-    script.cursors = Cursors::PerTask;
-    script
-}
-
-/// An action reflector's own model: one request at a time.
-fn reflector_script(setup: &Setup) -> Script {
-    let mut script = Script::for_role(
-        "action_reflector",
-        vec![ScriptEntry::reply("Verdict: success\nError: none").latency(setup.reflector_ms)],
-    );
-    script.when_exhausted = Exhausted::RepeatLast;
-    script.max_concurrent = Some(1);
-    script
-}
-
-/// A scripted model process and its base URL.
-async fn start_model(dir: &Path, name: &str, script: &Script) -> (Proc, String) {
-    let path = dir.join(format!("{name}.json"));
-    std::fs::write(&path, serde_json::to_vec(script).expect("script")).expect("script file");
-    let mut model = Proc::spawn_with_env(
-        "mobileuse-scripted-model",
-        &[
-            "--script",
-            path.to_str().expect("utf-8"),
-            "--listen",
-            "127.0.0.1:0",
-        ],
-        &[("RUST_LOG", "warn")],
-    );
-    let line = model.wait_for_line("127.0.0.1:", 30).await;
-    let addr = line.trim().to_owned();
-    (model, format!("http://{addr}/v1"))
-}
-
-/// A process of the stack, by the name shown in the tables.
-struct Named {
-    name: String,
-    proc: Proc,
-}
+use mobileuse_e2e::groceries::INSTRUCTION;
+use mobileuse_protocol::{
+    DeviceSerial, Role, TaskId, TaskOptions, TaskOutcome, TaskRequest, WorkerPool,
+};
 
 /// CPU seconds (user + system) so far, and the peak resident memory in MiB.
 fn usage(pid: u32, ticks_per_s: f64) -> (f64, f64) {
@@ -185,287 +82,6 @@ fn ticks_per_s() -> f64 {
         .unwrap_or(100.0)
 }
 
-/// The adb server listening on `port` (it forks away from the `adb start-server` we ran).
-fn adb_server_pid(port: u16) -> Option<u32> {
-    let port = port.to_string();
-    std::fs::read_dir("/proc")
-        .ok()?
-        .flatten()
-        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
-        .find(|pid| {
-            let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
-            let args: Vec<&[u8]> = cmdline.split(|b| *b == 0).collect();
-            // `adb -L tcp:PORT fork-server server ...`
-            args.iter().any(|a| *a == b"fork-server")
-                && args
-                    .iter()
-                    .any(|a| a.ends_with(format!(":{port}").as_bytes()) || *a == port.as_bytes())
-        })
-}
-
-/// What the bench heard about one task, each message stamped when it arrived.
-#[derive(Default)]
-struct Heard {
-    started: BTreeMap<u32, Instant>,
-    finished: BTreeMap<u32, Instant>,
-    outcomes: BTreeMap<u32, (Instant, StepOutcomeRecord)>,
-    /// Model time per step, every role.
-    model_ms: BTreeMap<u32, u64>,
-    /// Action reflections that ran: step -> when the record arrived.
-    reflected: BTreeMap<u32, Instant>,
-    end: Option<(Instant, TaskOutcome)>,
-}
-
-type Board = Arc<Mutex<BTreeMap<TaskId, Heard>>>;
-
-fn on<T>(board: &Board, task: &TaskId, f: impl FnOnce(&mut Heard) -> T) -> T {
-    let mut board = board
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    f(board.entry(task.clone()).or_default())
-}
-
-/// Listens to every task's events, outcomes, reflections and model calls.
-async fn listen(bus: &Bus, board: Board) -> tokio::task::JoinHandle<()> {
-    let keys = bus.keys().recorded();
-    let events = bus.subscribe::<TaskEvent>(&keys.events).await.expect("sub");
-    let outcomes = bus
-        .subscribe::<StepOutcomeRecord>(&keys.outcomes)
-        .await
-        .expect("sub");
-    let reflections = bus
-        .subscribe::<ReflectionRecord>(&keys.reflections)
-        .await
-        .expect("sub");
-    let calls = bus
-        .subscribe::<ModelCallRecord>(&keys.calls)
-        .await
-        .expect("sub");
-    tokio::spawn(async move {
-        loop {
-            tokio::select! {
-                Some((_, Ok(env))) = events.recv() => {
-                    let now = Instant::now();
-                    let e = env.body;
-                    on(&board, &e.task_id, |h| match e.event {
-                        TaskEventKind::StepStarted { step } => { h.started.insert(step, now); }
-                        TaskEventKind::StepFinished { step } => { h.finished.insert(step, now); }
-                        TaskEventKind::Finished { result } => h.end = Some((now, result.outcome)),
-                        _ => {}
-                    });
-                }
-                Some((_, Ok(env))) = outcomes.recv() => {
-                    let now = Instant::now();
-                    let o = env.body;
-                    let task = o.task_id.clone();
-                    on(&board, &task, |h| { h.outcomes.insert(o.step, (now, o)); });
-                }
-                Some((_, Ok(env))) = reflections.recv() => {
-                    let now = Instant::now();
-                    let r = env.body;
-                    let ran = !matches!(r.outcome, ReflectionOutcome::Skipped { .. });
-                    if r.level == ReflectionLevel::Action && ran {
-                        on(&board, &r.task_id, |h| { h.reflected.insert(r.step, now); });
-                    }
-                }
-                Some((_, Ok(env))) = calls.recv() => {
-                    let c = env.body;
-                    on(&board, &c.task_id, |h| {
-                        *h.model_ms.entry(c.step).or_default() += u64::from(c.call.latency_ms);
-                    });
-                }
-                else => break,
-            }
-        }
-    })
-}
-
-/// The running stack of one row (fields drop in order: the stack, the phones, then the adb
-/// server and the folder).
-struct Rig {
-    bus: Bus,
-    stack: Vec<Named>,
-    phones: Vec<Proc>,
-    adb: AdbServer,
-    serials: Vec<String>,
-    /// Base URLs of the action reflectors' own models.
-    reflector_models: Vec<String>,
-    /// Scripts, journal, bridge state and records; removed at the end.
-    _dir: TempDir,
-}
-
-impl Rig {
-    async fn start(setup: &Setup) -> Rig {
-        let dir = TempDir::new("scale-bench");
-        let adb = AdbServer::start().await;
-        let mut serials = Vec::new();
-        let mut phones = Vec::new();
-        for _ in 0..setup.phones {
-            let serial = format!("127.0.0.1:{}", free_port());
-            let mut phone =
-                Proc::spawn_with_env("simphone", &["--listen", &serial], &[("RUST_LOG", "warn")]);
-            phone.wait_for_line("listening", 30).await;
-            serials.push(serial);
-            phones.push(phone);
-        }
-        let mut stack = Vec::new();
-        let (model, url) = start_model(dir.path(), "shared", &shared_script(setup)).await;
-        stack.push(Named {
-            name: "scripted model (shared)".into(),
-            proc: model,
-        });
-        let mut reflector_models = Vec::new();
-        for i in 0..setup.own_reflector_models {
-            let name = format!("action-model-{}", i + 1);
-            let (model, url) = start_model(dir.path(), &name, &reflector_script(setup)).await;
-            stack.push(Named {
-                name: format!("scripted model ({name})"),
-                proc: model,
-            });
-            reflector_models.push(url);
-        }
-        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-        let quiet = [("RUST_LOG", "warn")];
-        stack.push(Named {
-            name: "router".into(),
-            proc: Proc::spawn_with_env(
-                "mobileuse",
-                &["router", "--router-listen", endpoint.as_str()],
-                &quiet,
-            ),
-        });
-        let bus = open_client(&endpoint).await;
-        let bus_flags = |instance: &str| -> Vec<String> {
-            [
-                "--mode",
-                "client",
-                "--connect",
-                endpoint.as_str(),
-                "--instance",
-                instance,
-            ]
-            .map(str::to_owned)
-            .to_vec()
-        };
-        let model_flags = |url: &str| -> Vec<String> {
-            ["--model-url", url, "--model", MODEL]
-                .map(str::to_owned)
-                .to_vec()
-        };
-        let state = dir.path().join("bridge-state");
-        let mut bridge = bus_flags("device-bridge-1");
-        bridge.extend([
-            "--adb-server".into(),
-            adb.address(),
-            "--adb-connect".into(),
-            serials.join(","),
-            "--state-dir".into(),
-            state.display().to_string(),
-        ]);
-        let journal = dir.path().join("journal");
-        let runs = dir.path().join("runs");
-        let mut operator = bus_flags("operator-1");
-        operator.extend(model_flags(&url));
-        operator.extend(["--journal-dir".into(), journal.display().to_string()]);
-        let mut children: Vec<(String, &str, Vec<String>)> = vec![
-            ("device-bridge".into(), "mobileuse-device-bridge", bridge),
-            ("operator".into(), "mobileuse-operator", operator),
-        ];
-        let action_urls: Vec<String> = if reflector_models.is_empty() {
-            vec![url.clone()]
-        } else {
-            reflector_models.clone()
-        };
-        for (i, model_url) in action_urls.iter().enumerate() {
-            let name = format!("action-reflector-{}", i + 1);
-            let mut args = vec!["--role".to_owned(), "action".to_owned()];
-            args.extend(bus_flags(&name));
-            args.extend(model_flags(model_url));
-            children.push((name, "mobileuse-reflector", args));
-        }
-        for role in ["trajectory", "global"] {
-            let name = format!("{role}-reflector-1");
-            let mut args = vec!["--role".to_owned(), role.to_owned()];
-            args.extend(bus_flags(&name));
-            args.extend(model_flags(&url));
-            children.push((name, "mobileuse-reflector", args));
-        }
-        let mut progressor = bus_flags("progressor-1");
-        progressor.extend(model_flags(&url));
-        children.push(("progressor-1".into(), "mobileuse-progressor", progressor));
-        let mut recorder = bus_flags("recorder-1");
-        recorder.extend(["--runs-dir".into(), runs.display().to_string()]);
-        children.push(("recorder-1".into(), "mobileuse-recorder", recorder));
-        for (name, binary, args) in children {
-            let args: Vec<&str> = args.iter().map(String::as_str).collect();
-            stack.push(Named {
-                name,
-                proc: Proc::spawn_with_env(binary, &args, &quiet),
-            });
-        }
-        for role in [
-            Role::Operator,
-            Role::ActionReflector,
-            Role::TrajectoryReflector,
-            Role::GlobalReflector,
-            Role::Progressor,
-        ] {
-            let pool = WorkerPool::new(&bus, role).await.expect("pool");
-            let want = if role == Role::ActionReflector {
-                action_urls.len()
-            } else {
-                1
-            };
-            assert!(
-                pool.wait_for(want, Duration::from_secs(60)).await,
-                "{role} did not join the bus"
-            );
-        }
-        for serial in &serials {
-            mobileuse_e2e::wait_for_device(&bus, serial).await;
-        }
-        Rig {
-            _dir: dir,
-            adb,
-            serials,
-            phones,
-            stack,
-            reflector_models,
-            bus,
-        }
-    }
-
-    /// Every process to measure: the stack's, the phones (as one line), the adb server.
-    fn pids(&self) -> Vec<(String, Vec<u32>)> {
-        let mut out: Vec<(String, Vec<u32>)> = self
-            .stack
-            .iter()
-            .map(|n| (n.name.clone(), vec![n.proc.pid()]))
-            .collect();
-        out.push((
-            format!("simphone x{}", self.phones.len()),
-            self.phones.iter().map(Proc::pid).collect(),
-        ));
-        if let Some(pid) = adb_server_pid(self.adb.port) {
-            out.push(("adb server".into(), vec![pid]));
-        }
-        out
-    }
-}
-
-async fn open_client(endpoint: &str) -> Bus {
-    within(30, "the router", async {
-        loop {
-            let instance = InstanceId::new("scale-bench").expect("instance");
-            match Bus::open(&client_config(endpoint), Role::Cli, instance).await {
-                Ok(bus) => return bus,
-                Err(_) => tokio::time::sleep(Duration::from_millis(200)).await,
-            }
-        }
-    })
-    .await
-}
-
 /// One row's measurements.
 struct Row {
     setup: Setup,
@@ -487,20 +103,6 @@ struct Row {
     load: String,
 }
 
-fn pct(values: &[f64], p: f64) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[i]
-}
-
-fn mean(values: &[f64]) -> f64 {
-    values.iter().sum::<f64>() / values.len().max(1) as f64
-}
-
 async fn run_row(setup: Setup) -> Row {
     let rig = Rig::start(&setup).await;
     let ticks = ticks_per_s();
@@ -518,62 +120,26 @@ async fn run_row(setup: Setup) -> Row {
                 .collect()
         })
         .collect();
-    let options = TaskOptions {
-        max_steps: 20,
-        knowledge: false,
-        theta: setup.theta,
-        ..TaskOptions::default()
-    };
-    let load = std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|l| l.split_whitespace().next().map(str::to_owned))
-        .unwrap_or_default();
+    let load = load_average();
     let began = Instant::now();
-    let mut submits = tokio::task::JoinSet::new();
     let operators = Arc::new(operators);
-    for (i, serial) in rig.serials.iter().enumerate() {
-        let instruction = if setup.short_task {
-            format!("Open a new note and clear its title (phone {})", i + 1)
-        } else {
-            format!("{INSTRUCTION} (phone {})", i + 1)
-        };
-        let request = TaskRequest {
+    let requests = rig
+        .serials
+        .iter()
+        .enumerate()
+        .map(|(i, serial)| TaskRequest {
             task_id: TaskId::random(),
-            instruction,
+            instruction: if setup.short_task {
+                format!("Open a new note and clear its title (phone {})", i + 1)
+            } else {
+                format!("{INSTRUCTION} (phone {})", i + 1)
+            },
             device: DeviceSerial::new(serial.clone()).expect("serial"),
-            options: options.clone(),
-        };
-        let operators = operators.clone();
-        submits.spawn(async move {
-            operators
-                .request::<TaskRequest, TaskAccepted>(request, Duration::from_secs(30))
-                .await
-                .expect("the operator takes the task")
-                .reply
-                .body
-                .task_id
-        });
-    }
-    let tasks = submits.join_all().await;
-    let deadline = Duration::from_secs(60 * 15);
-    let all_done = within(deadline.as_secs(), "every task to finish", async {
-        loop {
-            let done = {
-                let b = board
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner);
-                tasks
-                    .iter()
-                    .filter(|t| b.get(*t).is_some_and(|h| h.end.is_some()))
-                    .count()
-            };
-            if done == tasks.len() {
-                return;
-            }
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    });
-    all_done.await;
+            options: task_options(setup.theta),
+        })
+        .collect();
+    let tasks = submit(&operators, requests).await;
+    wait_for_tasks(&board, &tasks, 60 * 15).await;
     let pids = rig.pids();
     let procs: Vec<(String, f64, f64, f64)> = pids
         .iter()
@@ -619,18 +185,12 @@ async fn run_row(setup: Setup) -> Row {
                 last_end = last_end.max(at);
                 row.succeeded += usize::from(outcome == TaskOutcome::Success);
             }
-            for (step, started) in &heard.started {
-                let Some(finished) = heard.finished.get(step) else {
-                    continue;
-                };
-                let step_ms = finished.duration_since(*started).as_secs_f64() * 1000.0;
-                let model = heard.model_ms.get(step).copied().unwrap_or(0) as f64;
+            for sample in heard.steps() {
                 row.steps += 1;
-                row.step_s.push(step_ms / 1000.0);
-                row.model_ms.push(model);
-                let (act, own) = heard
-                    .outcomes
-                    .get(step)
+                row.step_s.push(sample.wall_ms / 1000.0);
+                row.model_ms.push(sample.model_ms);
+                let (act, own) = sample
+                    .outcome
                     .map(|(_, o)| {
                         let t = &o.timings;
                         (f64::from(t.act_ms), f64::from(t.execute_ms + t.settle_ms))
@@ -638,10 +198,8 @@ async fn run_row(setup: Setup) -> Row {
                     .unwrap_or((0.0, 0.0));
                 row.bridge_ms.push(own);
                 row.act_bus_ms.push((act - own).max(0.0));
-                row.rest_ms.push(step_ms - model - act);
-                if let (Some((sent, _)), Some(back)) =
-                    (heard.outcomes.get(step), heard.reflected.get(step))
-                {
+                row.rest_ms.push(sample.outside_model_ms() - act);
+                if let (Some((sent, _)), Some(back)) = (sample.outcome, sample.reflected) {
                     row.reflect_round_trip_ms
                         .push(back.duration_since(*sent).as_secs_f64() * 1000.0);
                 }
@@ -667,15 +225,11 @@ async fn run_row(setup: Setup) -> Row {
 
 /// How long each action-reflection request waited for a slot of the model at `url`.
 async fn model_waits(url: &str) -> Vec<f64> {
-    let root = url.trim_end_matches("/v1");
-    let Ok(response) = reqwest::get(format!("{root}/scripted/requests")).await else {
-        return Vec::new();
-    };
-    let requests: Vec<serde_json::Value> = response.json().await.unwrap_or_default();
-    requests
+    recorded_requests(url)
+        .await
         .iter()
-        .filter(|r| r["role"] == "action_reflector")
-        .filter_map(|r| r["queued_ms"].as_f64())
+        .filter(|r| r.role == "action_reflector")
+        .map(|r| r.queued_ms as f64)
         .collect()
 }
 
@@ -802,6 +356,7 @@ async fn main() {
                 phones,
                 own_reflector_models: 0,
                 short_task: false,
+                operator_action_logprob: None,
                 theta: TaskOptions::default().theta,
                 model_ms,
                 reflector_ms,
@@ -818,6 +373,7 @@ async fn main() {
                 phones: reflection_phones,
                 own_reflector_models: reflectors,
                 short_task: true,
+                operator_action_logprob: None,
                 theta: 0.0,
                 model_ms,
                 reflector_ms,

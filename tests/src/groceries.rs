@@ -1,6 +1,7 @@
 //! The Groceries task of the end-to-end tests: its instruction, the scripted operator replies
 //! that do it on the simulated phone, `mobileuse run` for it, and its notes on the phone.
 
+use mobileuse_protocol::{Action, Point, TerminateStatus};
 use mobileuse_test_support::ScriptEntry;
 use serde_json::json;
 
@@ -61,16 +62,14 @@ pub fn note_steps() -> Vec<ScriptEntry> {
     ]
 }
 
-/// [`note_steps`] as a model of `family` writes them. A family with no word for clearing
-/// a field (UI-TARS, AutoGLM) types the title after the pre-filled "Untitled".
-pub fn note_steps_in(family: mobileuse_model::ModelFamily) -> Vec<ScriptEntry> {
-    use mobileuse_model::ModelFamily as F;
-    use mobileuse_protocol::{Action, Point, TerminateStatus};
+/// The steps of [`note_steps`] as (thought, description, action in device pixels of the
+/// simulated phone's 1080x2400 screen).
+pub fn note_actions() -> Vec<(&'static str, &'static str, Action)> {
     let click = |x, y| Action::Click {
         coordinate: Point { x, y },
     };
     let typed = |t: &str| Action::Type { text: t.into() };
-    let mut steps = vec![
+    vec![
         (
             "I need the Notes app.",
             "Open the Notes app",
@@ -104,7 +103,14 @@ pub fn note_steps_in(family: mobileuse_model::ModelFamily) -> Vec<ScriptEntry> {
                 status: TerminateStatus::Success,
             },
         ),
-    ];
+    ]
+}
+
+/// [`note_steps`] as a model of `family` writes them. A family with no word for clearing
+/// a field (UI-TARS, AutoGLM) types the title after the pre-filled "Untitled".
+pub fn note_steps_in(family: mobileuse_model::ModelFamily) -> Vec<ScriptEntry> {
+    use mobileuse_model::ModelFamily as F;
+    let mut steps = note_actions();
     if matches!(family, F::UiTars | F::UiTars10 | F::AutoGlm) {
         steps.retain(|(_, _, a)| *a != Action::ClearText);
     }

@@ -21,6 +21,7 @@ use std::time::Duration;
 use mobileuse_protocol::{Bus, BusConfig, InstanceId, Mode, Role};
 pub use mobileuse_test_support::{child_env, free_port, within, TempDir};
 
+pub mod bench;
 pub mod groceries;
 pub mod script;
 pub mod webdriver;
@@ -431,6 +432,17 @@ impl AdbServer {
         .await
         .expect("adb runs");
         String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    /// `adb -s SERIAL exec-out ARGS` through this server, returning stdout as bytes (a
+    /// `screencap -p` PNG).
+    pub async fn exec_out(&self, serial: &str, args: &[&str]) -> Vec<u8> {
+        let mut all = vec!["-s", serial, "exec-out"];
+        all.extend_from_slice(args);
+        let out = within(30, "adb exec-out", self.adb(&all).output())
+            .await
+            .expect("adb runs");
+        out.stdout
     }
 }
 
