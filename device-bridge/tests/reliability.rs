@@ -136,6 +136,7 @@ async fn a_duplicate_action_id_runs_once() {
                 action_id: id.clone(),
                 action: toggle.clone(),
                 settle: SettleOptions::default(),
+                then_encode: None,
             },
             STEP,
         )
@@ -252,6 +253,7 @@ async fn an_adb_server_restart_is_survived() {
                             text: "Settings".into(),
                         },
                         settle: Default::default(),
+                        then_encode: None,
                     },
                     STEP,
                 )

@@ -42,6 +42,7 @@ async fn act(rig: &Rig, serial: &str, action: Action) -> (ActionOutcome, SettleR
         action_id: ActionId::random(),
         action,
         settle: SettleOptions::default(),
+        then_encode: None,
     };
     let outcome = rig
         .bus

@@ -101,6 +101,7 @@ fn act_request() -> ActionRequest {
         action_id: mobileuse_protocol::ActionId::random(),
         action: Action::Wait { time_ms: 1 },
         settle: Default::default(),
+        then_encode: None,
     }
 }
 

@@ -199,6 +199,18 @@ impl Device {
         action: Action,
         settle: SettleOptions,
     ) -> Result<ActionOutcome, DeviceError> {
+        self.act_then_encode(action_id, action, settle, None).await
+    }
+
+    /// [`Device::act`], and the bridge starts encoding the after-frame in `then_encode`, the
+    /// form the caller will ask it in next.
+    pub async fn act_then_encode(
+        &self,
+        action_id: ActionId,
+        action: Action,
+        settle: SettleOptions,
+        then_encode: Option<FrameRequest>,
+    ) -> Result<ActionOutcome, DeviceError> {
         let deadline = self
             .timeout
             .unwrap_or_else(|| Duration::from_millis(u64::from(settle.max_ms)) + ACT_SLACK);
@@ -207,6 +219,7 @@ impl Device {
             action_id,
             action,
             settle,
+            then_encode,
         };
         self.bus
             .query::<ActionRequest, ActionOutcome>(&key, request, deadline)

@@ -531,6 +531,7 @@ mod tests {
                 text: wide(MAX_TYPE_TEXT_CHARS),
             },
             settle: SettleOptions::default(),
+            then_encode: None,
         };
         assert!(act.check_fields().is_ok());
         let bytes = codec::encode(&Envelope::new(sender(), act)).unwrap();
@@ -582,6 +583,7 @@ mod tests {
                 text: "a".repeat(MAX_TYPE_TEXT_CHARS + 1),
             },
             settle: SettleOptions::default(),
+            then_encode: None,
         };
         let err = typed.check_fields().unwrap_err().to_string();
         assert!(

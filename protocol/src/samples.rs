@@ -248,6 +248,7 @@ pub fn all() -> Vec<Sample> {
                     text: "milk & eggs".into(),
                 },
                 settle: SettleOptions::default(),
+                then_encode: Some(FrameRequest::jpeg(80)),
             },
         ),
         sample(

@@ -99,6 +99,7 @@ fn every_action_round_trips() {
             action_id: ActionId::random(),
             action: action.clone(),
             settle: SettleOptions::default(),
+            then_encode: None,
         };
         let bytes = encode(&Envelope::new(sender.clone(), record)).unwrap();
         let back = decode::<ActionRequest>(&bytes).unwrap();

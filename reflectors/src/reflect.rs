@@ -7,9 +7,10 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use mobileuse_model::{model_call, ChatMessage, ImageData, ImageEncoding, ModelClient, PromptRole};
+use mobileuse_perception::encode::{self, Decoded};
 use mobileuse_perception::{
-    annotated_pair, changed_regions, default_status_bar_px, no_visible_change, DiffParams,
-    FrameView, PixelLayout,
+    changed_regions, default_status_bar_px, draw_boxes, no_visible_change, DiffParams, FrameView,
+    PixelLayout,
 };
 use mobileuse_protocol::{
     ActionReflection, ActionReflectionRequest, Bus, Device, ErrorCode, Frame, FrameRef,
@@ -40,6 +41,9 @@ struct Perceived {
     unchanged: bool,
     before: ImageData,
     after: ImageData,
+    /// Perception and drawing, then encoding both frames (for the debug log).
+    perceive_ms: u128,
+    encode_ms: u128,
 }
 
 impl Perceived {
@@ -75,43 +79,66 @@ fn internal(message: impl Into<String>) -> ServiceError {
     ServiceError::new(ErrorCode::Internal, message)
 }
 
-/// A frame's raw pixels as the bridge sent them ([`FrameRequest::rgba`]).
-fn view(frame: &Frame) -> Result<FrameView<'_>, String> {
-    if frame.meta.format != ImageFormat::Rgba8 {
-        return Err(format!(
-            "frame {} came as {:?}, not raw pixels; is the device bridge older than this reflector?",
-            frame.meta.frame_id, frame.meta.format
-        ));
+/// A frame's pixels: the bridge's raw RGBA as they came, a PNG or JPEG decoded.
+fn pixels(frame: Frame) -> Result<Decoded, String> {
+    let id = frame.meta.frame_id;
+    match frame.meta.format {
+        ImageFormat::Rgba8 => Ok(Decoded {
+            width: frame.meta.width,
+            height: frame.meta.height,
+            rgba: frame.bytes,
+        }),
+        _ => encode::decode(&frame.bytes).map_err(|e| format!("frame {id}: {e}")),
     }
-    FrameView::new(
-        &frame.bytes,
-        frame.meta.width,
-        frame.meta.height,
-        PixelLayout::Rgba8,
-    )
-    .map_err(|e| format!("frame {}: {e}", frame.meta.frame_id))
 }
 
-/// Perception on two raw frames, and both annotated in `encoding` (CPU-bound: call on a
-/// blocking thread). The two encodings run side by side.
-fn perceive(before: &Frame, after: &Frame, encoding: ImageEncoding) -> Result<Perceived, String> {
-    let (b, a) = (view(before)?, view(after)?);
+fn view(pixels: &Decoded) -> Result<FrameView<'_>, String> {
+    FrameView::new(
+        &pixels.rgba,
+        pixels.width,
+        pixels.height,
+        PixelLayout::Rgba8,
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// `a` and `b` side by side: `a` on a scoped thread of its own, `b` on this one.
+fn both<A, B>(
+    a: impl FnOnce() -> Result<A, String> + Send,
+    b: impl FnOnce() -> Result<B, String>,
+) -> Result<(A, B), String>
+where
+    A: Send,
+{
+    std::thread::scope(|scope| {
+        let a = scope.spawn(a);
+        let b = b();
+        let a = a
+            .join()
+            .unwrap_or_else(|_| Err("a worker thread stopped".to_owned()));
+        Ok((a?, b?))
+    })
+}
+
+/// Perception on two frames (decoded side by side when they came encoded), the boxes drawn
+/// in place on both and both encoded in `encoding`, side by side (CPU-bound: call on a
+/// blocking thread).
+fn perceive(before: Frame, after: Frame, encoding: ImageEncoding) -> Result<Perceived, String> {
+    let started = Instant::now();
+    let (before, after) = both(|| pixels(before), || pixels(after))?;
+    let (b, a) = (view(&before)?, view(&after)?);
     let changes = changed_regions(&b, &a, &DiffParams::default());
     let unchanged = no_visible_change(&b, &a, default_status_bar_px(b.height()));
-    let (before_boxed, after_boxed) = annotated_pair(&b, &a, &changes.boxes);
-    let encode = |img: &image::RgbaImage| {
+    let perceive_ms = started.elapsed().as_millis();
+    let boxed = |pixels: Decoded| {
+        let mut image = image::RgbaImage::from_raw(pixels.width, pixels.height, pixels.rgba)
+            .ok_or_else(|| "a frame's pixels do not fill its size".to_owned())?;
+        draw_boxes(&mut image, &changes.boxes);
         encoding
-            .encode_rgba(img.as_raw(), img.width(), img.height())
+            .encode_rgba(image.as_raw(), image.width(), image.height())
             .map_err(|e| e.to_string())
     };
-    let (before, after) = std::thread::scope(|scope| {
-        let before = scope.spawn(|| encode(&before_boxed));
-        let after = encode(&after_boxed);
-        let before = before
-            .join()
-            .unwrap_or_else(|_| Err("the encoder stopped".to_owned()));
-        (before, after)
-    });
+    let (before, after) = both(|| boxed(before), || boxed(after))?;
     Ok(Perceived {
         boxes: changes
             .boxes
@@ -126,8 +153,10 @@ fn perceive(before: &Frame, after: &Frame, encoding: ImageEncoding) -> Result<Pe
         whole_screen: changes.whole_screen,
         too_many: changes.too_many,
         unchanged,
-        before: before?,
-        after: after?,
+        before,
+        after,
+        perceive_ms,
+        encode_ms: started.elapsed().as_millis() - perceive_ms,
     })
 }
 
@@ -233,16 +262,25 @@ impl Reflector {
         let arrived = Instant::now();
         async move {
             let encoding = self.model()?.config().image;
+            // PNG, decoded here on two threads: the bridge has made it anyway, it is a
+            // fortieth of the raw pixels on the bus (which cost 60-70 ms for the pair on
+            // loopback, and far more between hosts), and decoding costs less than moving them.
             let (before, after) = futures::future::try_join(
-                self.frame(&request.before, FrameRequest::rgba()),
-                self.frame(&request.after, FrameRequest::rgba()),
+                self.frame(&request.before, FrameRequest::png()),
+                self.frame(&request.after, FrameRequest::png()),
             )
             .await?;
-            let perceived =
-                tokio::task::spawn_blocking(move || perceive(&before, &after, encoding))
-                    .await
-                    .map_err(|e| internal(format!("perception stopped: {e}")))?
-                    .map_err(internal)?;
+            let fetch_ms = arrived.elapsed().as_millis();
+            let perceived = tokio::task::spawn_blocking(move || perceive(before, after, encoding))
+                .await
+                .map_err(|e| internal(format!("perception stopped: {e}")))?
+                .map_err(internal)?;
+            debug!(
+                fetch_ms,
+                perceive_ms = perceived.perceive_ms,
+                encode_ms = perceived.encode_ms,
+                "frames fetched, perceived and encoded"
+            );
             let prompt = PromptRole::ActionReflector
                 .render(&[
                     ("instruction", &request.instruction),

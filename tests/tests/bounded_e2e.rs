@@ -141,6 +141,7 @@ async fn oversized_requests_are_refused_at_once_and_the_roles_still_serve_and_st
                     text: "x".repeat(50 * MB),
                 },
                 settle: SettleOptions::default(),
+                then_encode: None,
             },
             Duration::from_secs(20),
         )
@@ -159,6 +160,7 @@ async fn oversized_requests_are_refused_at_once_and_the_roles_still_serve_and_st
                     text: "Notes".into(),
                 },
                 settle: SettleOptions::default(),
+                then_encode: None,
             },
             Duration::from_secs(20),
         )

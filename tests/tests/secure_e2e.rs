@@ -322,6 +322,7 @@ async fn the_groceries_task_runs_under_the_secure_profile_and_nobody_else_drives
                     text: "Clock".into(),
                 },
                 settle: Default::default(),
+                then_encode: None,
             },
             Duration::from_secs(3),
         )

@@ -57,6 +57,7 @@ async fn act_as(
                 max_ms: 600,
                 interval_ms: 60,
             },
+            then_encode: None,
         },
         Duration::from_secs(60),
     )

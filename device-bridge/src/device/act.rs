@@ -9,7 +9,7 @@ use mobileuse_protocol::{
     Action, ActionId, ActionOutcome, ActionRequest, ActionStatus, FrameMeta, Point, Sender,
     SettleOptions, SettleReport,
 };
-use tracing::{info, warn, Instrument};
+use tracing::{debug, info, warn, Instrument};
 
 use super::frames::Settled;
 use super::{BridgeError, Device};
@@ -159,6 +159,14 @@ impl Device {
             self.perform(&request.action).await?;
             let execute_ms = started.elapsed().as_millis() as u32;
             let (frame, settled) = self.settled_frame(&request.settle).await?;
+            if let Some(form) = request.then_encode.clone() {
+                let early = frame.clone();
+                tokio::spawn(async move {
+                    if let Err(e) = early.render(&form).await {
+                        debug!("cannot encode frame {} ahead: {e}", early.meta.frame_id);
+                    }
+                });
+            }
             Ok::<(u32, Arc<CachedFrame>, Settled), BridgeError>((execute_ms, frame, settled))
         };
         match tokio::time::timeout(Duration::from_millis(u64::from(deadline_ms)), work).await {

@@ -15,7 +15,9 @@
 //!   place, in two or more comparisons in a row spanning [`SPINNER_PROOF_MS`], is a spinner, ignored when [`SpinnerPolicy::Ignore`]
 //!   (the default); a small real animation, such as a switch's knob moving, ends sooner
 //!   and so is waited for;
-//! - any other change (a transition, a new screen, a list scrolling) is waited for.
+//! - any other change (a transition, a new screen, a list scrolling) is waited for, and once
+//!   the screen has moved, agreeing captures settle it only when they span
+//!   [`STILL_PROOF_MS`] (a screen that never moved settles on the first agreeing pair).
 //!
 //! Invariant: the frame returned is always the last capture, so ignoring a region decides
 //! only when to stop, never what the frame shows.
@@ -28,6 +30,10 @@ use crate::capture::Pixels;
 pub const FIRST_PAUSE_MS: u32 = 30;
 /// How long a small box must keep changing in one place to count as a spinner.
 pub const SPINNER_PROOF_MS: u32 = 300;
+/// Once the screen has moved, how long captures must agree before it counts as settled:
+/// longer than a slow animation's step (simphone's spinner steps every 100 ms; a phone
+/// redraws what moves every 16 ms).
+pub const STILL_PROOF_MS: u32 = 120;
 
 /// What the settle does about a spinner (a small box that keeps changing).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -150,6 +156,10 @@ pub enum Agreement {
 pub struct Judge {
     spinner: SpinnerPolicy,
     flicker: Option<Flicker>,
+    /// The screen was seen changing (beyond a caret) since the action.
+    moved: bool,
+    /// Since the screen moved, the earlier capture of the current run of agreeing ones.
+    still_since_ms: Option<u32>,
 }
 
 /// A small box that changed in each comparison since `since_ms` (the earlier capture of
@@ -166,7 +176,25 @@ impl Judge {
         Self {
             spinner,
             flicker: None,
+            moved: false,
+            still_since_ms: None,
         }
+    }
+
+    /// Two captures that agree settle a screen that never moved at once; once it moved, the
+    /// agreeing captures must span [`STILL_PROOF_MS`] (short pauses would otherwise catch
+    /// a slow animation between two of its frames).
+    fn still(&mut self, agreement: Agreement, from_ms: u32, at_ms: u32) -> Option<Agreement> {
+        if !self.moved {
+            return Some(agreement);
+        }
+        let since = *self.still_since_ms.get_or_insert(from_ms);
+        (at_ms.saturating_sub(since) >= STILL_PROOF_MS).then_some(agreement)
+    }
+
+    fn moving(&mut self) {
+        self.moved = true;
+        self.still_since_ms = None;
     }
 
     /// Whether two consecutive captures of a `width` x `height` screen, taken `from_ms` and
@@ -181,12 +209,13 @@ impl Judge {
         at_ms: u32,
     ) -> Option<Agreement> {
         let Some(change) = change else {
-            return Some(Agreement::Equal);
+            return self.still(Agreement::Equal, from_ms, at_ms);
         };
         // A caret: a few pixels wide (1/80 of the width: 13 px of 1080), a line tall.
         if change.width() <= (width / 80).max(4) && change.height() <= (height / 20).max(8) {
-            return Some(Agreement::Caret);
+            return self.still(Agreement::Caret, from_ms, at_ms);
         }
+        self.moving();
         // A spinner's size: both sides at most 15% of the screen's width.
         let small_side = (width * 15 / 100).max(8);
         let small = |b: ChangeBox| b.width() <= small_side && b.height() <= small_side;
@@ -273,6 +302,37 @@ mod tests {
         assert_eq!(seen[4..], [45, 68, 102, 120, 120], "then fewer captures");
         assert_eq!(next_pause_ms(0, 0, 10), 10);
         assert_eq!(next_pause_ms(30, 2000, 10), 10);
+    }
+
+    #[test]
+    fn after_a_move_the_screen_must_stay_still_for_the_proof() {
+        let mut judge = Judge::new(SpinnerPolicy::Ignore);
+        assert_eq!(
+            judge.agree(boxed(0, 300, W, H), W, H, 0, 40),
+            None,
+            "a transition"
+        );
+        assert_eq!(
+            judge.agree(None, W, H, 40, 80),
+            None,
+            "still for 40 ms proves nothing"
+        );
+        assert_eq!(judge.agree(None, W, H, 80, 130), None);
+        assert_eq!(
+            judge.agree(None, W, H, 130, 170),
+            Some(Agreement::Equal),
+            "still from 40 to 170 ms"
+        );
+        // A slow animation caught between two of its frames, then moving again.
+        let mut judge = Judge::new(SpinnerPolicy::Ignore);
+        judge.agree(boxed(0, 300, W, H), W, H, 0, 40);
+        assert_eq!(judge.agree(None, W, H, 40, 80), None);
+        assert_eq!(judge.agree(boxed(0, 300, W, H), W, H, 80, 120), None);
+        assert_eq!(
+            judge.agree(None, W, H, 120, 160),
+            None,
+            "the proof starts again"
+        );
     }
 
     #[test]

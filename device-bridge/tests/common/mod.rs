@@ -225,6 +225,7 @@ impl Rig {
                 max_ms: 2000,
                 interval_ms: 60,
             },
+            then_encode: None,
         };
         self.bus
             .query::<ActionRequest, ActionOutcome>(&self.bus.keys().act(&serial), request, STEP)

@@ -100,12 +100,20 @@ pub(super) async fn execute(ctx: &Ctx<'_>, planned: &Planned) -> Result<Executed
     }
     let name = planned.action.name();
     let started = std::time::Instant::now();
+    let model_form = ctx
+        .shared
+        .model
+        .config()
+        .image
+        .frame_request()
+        .sized(ctx.contract.image_size());
     let outcome = ctx
         .device
-        .act(
+        .act_then_encode(
             planned.action_id.clone(),
             planned.action.clone(),
             SettleOptions::default(),
+            Some(model_form),
         )
         .await;
     let mut timings = StepTimings {

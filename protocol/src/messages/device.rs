@@ -41,6 +41,11 @@ pub struct ActionRequest {
     pub action_id: ActionId,
     pub action: Action,
     pub settle: SettleOptions,
+    /// The form the caller will ask the after-frame in (the operator: its model's image):
+    /// the bridge starts encoding it the moment the frame is taken, so it is ready, or
+    /// nearly, when asked. Absent from callers that predate it; ignored by older bridges.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub then_encode: Option<FrameRequest>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
