@@ -108,7 +108,7 @@ impl Device {
         while !report.stable && elapsed_ms(started) < cap_ms {
             // A whole pause even near the cap: two captures a moment apart would agree on
             // anything that moves slowly.
-            pause_ms = next_pause_ms(pause_ms, elapsed_ms(started), settle.interval_ms);
+            pause_ms = next_pause_ms(pause_ms, settle.interval_ms);
             let paused = Instant::now();
             tokio::time::sleep(Duration::from_millis(u64::from(pause_ms))).await;
             report.wait_ms += elapsed_ms(paused);

@@ -2,8 +2,8 @@
 //! judgement of two consecutive captures, kept free of I/O so it is tested on pixels.
 //!
 //! The first capture is taken as soon as the action returns; then the bridge pauses
-//! [`FIRST_PAUSE_MS`] between captures for [`CLOSE_WATCH_MS`], and past that grows each
-//! pause by half while the screen keeps changing, up to the request's `interval_ms`. Two consecutive captures settle the screen when they agree on
+//! [`FIRST_PAUSE_MS`], growing each pause by half while the screen keeps changing, up to the
+//! request's `interval_ms`. Two consecutive captures settle the screen when they agree on
 //! the region that matters:
 //!
 //! - the status bar (the top rows [`mobileuse_perception::default_status_bar_px`] gives) is
@@ -46,18 +46,13 @@ pub enum SpinnerPolicy {
     Wait,
 }
 
-/// For this long after the action the pauses stay at [`FIRST_PAUSE_MS`]: a screen
-/// transition (150-400 ms on phones) is followed closely, so its end is seen within one
-/// short pause and a capture, not one of the longer pauses that follow.
-pub const CLOSE_WATCH_MS: u32 = 1000;
-
-/// The pause before the next capture, `elapsed_ms` after the action, the last pause having
-/// been `previous_ms`: [`FIRST_PAUSE_MS`] within [`CLOSE_WATCH_MS`], then half as long
-/// again each time (a screen that keeps changing that long is a long animation or a load,
-/// and fewer captures cost less), at most `longest_ms` (and at least 1 ms).
-pub fn next_pause_ms(previous_ms: u32, elapsed_ms: u32, longest_ms: u32) -> u32 {
+/// The pause before the capture after one that took `previous_ms`: half as long again,
+/// at most `longest_ms` (and at least 1 ms). (Pauses kept at 30 ms for the first second
+/// ended a 300 ms transition's settle ~40 ms sooner, but the extra captures, 10 MB each
+/// through the adb server, halved the scale bench's throughput at 50 phones.)
+pub fn next_pause_ms(previous_ms: u32, longest_ms: u32) -> u32 {
     let longest = longest_ms.max(1);
-    if previous_ms == 0 || elapsed_ms < CLOSE_WATCH_MS {
+    if previous_ms == 0 {
         return FIRST_PAUSE_MS.min(longest);
     }
     previous_ms
@@ -283,25 +278,15 @@ mod tests {
     }
 
     #[test]
-    fn pauses_stay_short_while_watching_closely_then_grow_to_the_longest() {
+    fn pauses_start_short_and_grow_to_the_longest() {
         let mut pause = 0;
         let mut seen = Vec::new();
-        for elapsed in [0, 200, 600, 999] {
-            pause = next_pause_ms(pause, elapsed, 120);
+        for _ in 0..6 {
+            pause = next_pause_ms(pause, 120);
             seen.push(pause);
         }
-        assert_eq!(
-            seen,
-            vec![30, 30, 30, 30],
-            "a transition is followed closely"
-        );
-        for elapsed in [1000, 1100, 1300, 1500, 1700] {
-            pause = next_pause_ms(pause, elapsed, 120);
-            seen.push(pause);
-        }
-        assert_eq!(seen[4..], [45, 68, 102, 120, 120], "then fewer captures");
-        assert_eq!(next_pause_ms(0, 0, 10), 10);
-        assert_eq!(next_pause_ms(30, 2000, 10), 10);
+        assert_eq!(seen, vec![30, 45, 68, 102, 120, 120]);
+        assert_eq!(next_pause_ms(0, 10), 10);
     }
 
     #[test]

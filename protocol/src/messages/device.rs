@@ -21,8 +21,8 @@ pub struct SettleOptions {
     /// Give up waiting for two equal consecutive frames after this long (the cap).
     pub max_ms: u32,
     /// The longest pause between two compared captures: the bridge captures right after
-    /// the action, then pauses 30 ms, and after the first second grows the pause toward
-    /// this while the screen keeps changing.
+    /// the action, then pauses 30 ms, growing the pause toward this while the screen keeps
+    /// changing.
     pub interval_ms: u32,
 }
 
