@@ -298,17 +298,18 @@ impl AdbClient {
     }
 
     /// `exec:CMD`: the command's raw stdout (no pty, no newline translation), for binary
-    /// output such as `screencap`.
+    /// output such as `screencap`, read into a buffer made for `expected` bytes.
     pub async fn exec(
         &self,
         serial: &str,
         command: &str,
         timeout: Duration,
+        expected: usize,
     ) -> Result<Vec<u8>, AdbError> {
         let service = format!("exec:{command}");
         self.with_deadline(&service, timeout, async {
             let mut stream = self.device_stream(serial, &service).await?;
-            wire::read_to_end(&mut stream, &service).await
+            wire::read_to_end(&mut stream, &service, expected).await
         })
         .await
     }
@@ -337,7 +338,7 @@ impl AdbClient {
                 );
                 self.with_deadline(&service, timeout, async {
                     let mut stream = self.device_stream(serial, &service).await?;
-                    let bytes = wire::read_to_end(&mut stream, &service).await?;
+                    let bytes = wire::read_to_end(&mut stream, &service, 0).await?;
                     Ok(split_exit_marker(bytes))
                 })
                 .await

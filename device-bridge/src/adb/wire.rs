@@ -126,11 +126,20 @@ where
 }
 
 /// Everything until the other side closes.
-pub async fn read_to_end<S>(stream: &mut S, what: &str) -> Result<Vec<u8>, AdbError>
+/// The largest buffer [`read_to_end`] makes ahead (a 4K screen's raw capture is 33 MB).
+const MAX_EXPECTED: usize = 64 << 20;
+
+/// Everything until the stream ends, into a buffer made for `expected` bytes at first (a
+/// screenshot's size: no growing and copying a 10 MB buffer as it fills).
+pub async fn read_to_end<S>(
+    stream: &mut S,
+    what: &str,
+    expected: usize,
+) -> Result<Vec<u8>, AdbError>
 where
     S: AsyncRead + Unpin,
 {
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(expected.min(MAX_EXPECTED));
     stream
         .read_to_end(&mut out)
         .await

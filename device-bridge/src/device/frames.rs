@@ -39,10 +39,17 @@ impl Device {
             CaptureMethod::Raw => "screencap",
             CaptureMethod::Png => "screencap -p",
         };
+        let expected = self.capture_len.load(Ordering::Relaxed);
         let bytes = self
             .adb
-            .exec(self.serial.as_str(), command, self.config.command_timeout())
+            .exec(
+                self.serial.as_str(),
+                command,
+                self.config.command_timeout(),
+                expected,
+            )
             .await?;
+        self.capture_len.store(bytes.len(), Ordering::Relaxed);
         Ok(tokio::task::spawn_blocking(move || match method {
             CaptureMethod::Raw => capture::parse_raw(bytes),
             CaptureMethod::Png => capture::parse_png(&bytes),

@@ -17,7 +17,7 @@ mod probe;
 pub mod settle;
 mod ui_dump;
 
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicU64, AtomicUsize};
 use std::sync::{Arc, Mutex, PoisonError};
 
 use mobileuse_protocol::{focused_package, DeviceClock, DeviceInfo, DeviceSerial, Size};
@@ -70,6 +70,8 @@ pub struct Device {
     act_lock: tokio::sync::Mutex<()>,
     frame_seq: AtomicU64,
     frame_prefix: String,
+    /// The last capture's size in bytes: the next one is read into a buffer that big.
+    capture_len: AtomicUsize,
 }
 
 fn first_line(text: &str) -> String {

@@ -1,7 +1,7 @@
 //! What a phone is: model, Android version, screen size and density, launchable apps, and
 //! whether raw `screencap` works, read from `getprop`, `wm` and `cmd package`.
 
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicU64, AtomicUsize};
 use std::sync::{Arc, Mutex, PoisonError};
 
 use mobileuse_protocol::{AppInfo, DeviceInfo, DeviceSerial, DeviceState, InstanceId, Size};
@@ -93,6 +93,7 @@ impl Device {
             act_lock: tokio::sync::Mutex::new(()),
             frame_seq: AtomicU64::new(0),
             frame_prefix: frame_prefix(),
+            capture_len: AtomicUsize::new(0),
         };
         let (model, release, sdk, size, density) = tokio::join!(
             device.shell_ok("getprop ro.product.model"),
