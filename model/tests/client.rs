@@ -15,6 +15,13 @@ use mobileuse_test_support::{within, LogprobSpec, Script, ScriptEntry, ScriptedM
 
 const CLICK_REPLY: &str = "Thought: The Notes app is on the home screen; I should click it.\nAction: Tap the Notes icon\n<tool_call>\n{\"name\": \"mobile_use\", \"arguments\": {\"action\": \"click\", \"coordinate\": [546, 1204]}}\n</tool_call>";
 
+/// The scripted model serving `script` (started within 30 s).
+async fn start(script: Script) -> ScriptedModel {
+    within(30, "the scripted model", ScriptedModel::start(script))
+        .await
+        .unwrap()
+}
+
 fn config(server: &ScriptedModel) -> ModelConfig {
     let mut config = ModelConfig::new(server.base_url(), "qwen2.5-vl-test");
     config.backoff_ms = 10;
@@ -42,9 +49,7 @@ async fn ask_operator(
     entries: Vec<ScriptEntry>,
 ) -> (ScriptedModel, Result<ActionReply, ModelError>) {
     let script = Script::for_role("operator", entries);
-    let server = within(30, "the scripted model", ScriptedModel::start(script))
-        .await
-        .unwrap();
+    let server = start(script).await;
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
     let request = operator_request(&contract);
@@ -72,16 +77,11 @@ fn operator_request(contract: &CoordinateContract) -> Vec<ChatMessage> {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "operator",
-            vec![ScriptEntry::reply(CLICK_REPLY)],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "operator",
+        vec![ScriptEntry::reply(CLICK_REPLY)],
+    ))
+    .await;
     let mut config = config(&server);
     config.api_key = Some(ApiKey::new("sk-test-key"));
     let client = ModelClient::new(config).unwrap();
@@ -134,20 +134,15 @@ async fn the_request_carries_model_temperature_logprobs_image_key_and_prompt() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn retries_429_with_retry_after_and_500_then_succeeds() {
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "default",
-            vec![
-                ScriptEntry::http_error(429).retry_after(1),
-                ScriptEntry::http_error(500),
-                ScriptEntry::reply("hello"),
-            ],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "default",
+        vec![
+            ScriptEntry::http_error(429).retry_after(1),
+            ScriptEntry::http_error(500),
+            ScriptEntry::reply("hello"),
+        ],
+    ))
+    .await;
     let client = ModelClient::new(config(&server)).unwrap();
     let started = Instant::now();
     let reply = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
@@ -165,16 +160,11 @@ async fn retries_429_with_retry_after_and_500_then_succeeds() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn gives_up_after_max_retries_with_the_status() {
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "default",
-            vec![ScriptEntry::http_error(503); 4],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "default",
+        vec![ScriptEntry::http_error(503); 4],
+    ))
+    .await;
     let mut config = config(&server);
     config.max_retries = 2;
     let client = ModelClient::new(config).unwrap();
@@ -197,16 +187,11 @@ async fn gives_up_after_max_retries_with_the_status() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_hang_times_out_and_the_retry_succeeds() {
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "default",
-            vec![ScriptEntry::hang(), ScriptEntry::reply("after the hang")],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "default",
+        vec![ScriptEntry::hang(), ScriptEntry::reply("after the hang")],
+    ))
+    .await;
     let mut config = config(&server);
     config.timeout_ms = 300;
     let client = ModelClient::new(config).unwrap();
@@ -219,13 +204,7 @@ async fn a_hang_times_out_and_the_retry_succeeds() {
 
 #[tokio::test(flavor = "multi_thread")]
 async fn a_hang_every_time_is_a_timeout_error() {
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role("default", vec![ScriptEntry::hang(); 2])),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role("default", vec![ScriptEntry::hang(); 2])).await;
     let mut config = config(&server);
     config.timeout_ms = 200;
     config.max_retries = 1;
@@ -243,9 +222,7 @@ async fn a_hang_every_time_is_a_timeout_error() {
 async fn unauthorized_says_to_check_the_api_key_and_is_not_retried() {
     let mut script = Script::for_role("default", vec![ScriptEntry::reply("never")]);
     script.api_key = Some("right-key".to_string());
-    let server = within(30, "the step", ScriptedModel::start(script))
-        .await
-        .unwrap();
+    let server = start(script).await;
     let mut config = config(&server);
     config.api_key = Some(ApiKey::new("wrong-key"));
     let client = ModelClient::new(config).unwrap();
@@ -262,9 +239,7 @@ async fn unauthorized_says_to_check_the_api_key_and_is_not_retried() {
 async fn an_unknown_model_names_the_model_and_the_url() {
     let mut script = Script::for_role("default", vec![ScriptEntry::reply("never")]);
     script.models = vec!["served-model".to_string()];
-    let server = within(30, "the step", ScriptedModel::start(script))
-        .await
-        .unwrap();
+    let server = start(script).await;
     let client = ModelClient::new(config(&server)).unwrap();
     let err = within(30, "the step", client.chat(&[ChatMessage::user("hi")]))
         .await
@@ -386,19 +361,14 @@ async fn confidence_is_the_mean_logprob_of_the_action_type_tokens() {
     .map(|(t, l)| (t.to_string(), *l))
     .collect();
     let text: String = tokens.iter().map(|(t, _)| t.as_str()).collect();
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "operator",
-            vec![
-                ScriptEntry::reply(text).with_logprobs(LogprobSpec::Tokens(tokens)),
-                ScriptEntry::reply(CLICK_REPLY).with_action_logprob(-1.5),
-            ],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "operator",
+        vec![
+            ScriptEntry::reply(text).with_logprobs(LogprobSpec::Tokens(tokens)),
+            ScriptEntry::reply(CLICK_REPLY).with_action_logprob(-1.5),
+        ],
+    ))
+    .await;
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
     let first = within(
@@ -446,16 +416,11 @@ async fn no_logprobs_gives_no_confidence_and_warns_once() {
         .finish();
     let _guard = tracing::subscriber::set_default(subscriber);
 
-    let server = within(
-        30,
-        "the step",
-        ScriptedModel::start(Script::for_role(
-            "operator",
-            vec![ScriptEntry::reply(CLICK_REPLY).without_logprobs(); 2],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "operator",
+        vec![ScriptEntry::reply(CLICK_REPLY).without_logprobs(); 2],
+    ))
+    .await;
     let client = ModelClient::new(config(&server)).unwrap();
     let contract = CoordinateContract::new(ModelFamily::Qwen25Vl, screen()).unwrap();
     for _ in 0..2 {
@@ -487,9 +452,7 @@ async fn roles_are_recognised_by_marker_and_by_model_name() {
     script
         .model_roles
         .insert("judge-model".to_string(), "global_reflector".to_string());
-    let server = within(30, "the step", ScriptedModel::start(script))
-        .await
-        .unwrap();
+    let server = start(script).await;
     let client = ModelClient::new(config(&server)).unwrap();
     let prompt = mobileuse_model::PromptRole::Progressor
         .render(&[
@@ -550,16 +513,11 @@ async fn a_reply_cut_off_by_the_token_limit_is_asked_again_not_executed() {
 /// and the server is not called.
 #[tokio::test]
 async fn images_are_sent_as_the_role_says() {
-    let server = within(
-        30,
-        "the server",
-        ScriptedModel::start(Script::for_role(
-            "default",
-            vec![ScriptEntry::reply(CLICK_REPLY)],
-        )),
-    )
-    .await
-    .unwrap();
+    let server = start(Script::for_role(
+        "default",
+        vec![ScriptEntry::reply(CLICK_REPLY)],
+    ))
+    .await;
     let mut config = config(&server);
     config.image = ImageEncoding::default();
     let client = ModelClient::new(config).unwrap();

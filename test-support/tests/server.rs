@@ -121,13 +121,7 @@ async fn repeat_last_keeps_answering() {
             http(&addr, "POST", "/v1/chat/completions", Some(&chat_body("x"))),
         )
         .await;
-        let v: Value = serde_json::from_str(&body).unwrap();
-        texts.push(
-            v["choices"][0]["message"]["content"]
-                .as_str()
-                .unwrap()
-                .to_string(),
-        );
+        texts.push(content(&body));
     }
     assert_eq!(texts, vec!["a", "b", "b"]);
 }
