@@ -39,8 +39,9 @@ struct Perceived {
     /// More changed regions than Perception boxes: none drawn, nothing said.
     too_many: bool,
     unchanged: bool,
-    before: ImageData,
-    after: ImageData,
+    /// Both frames with the boxes drawn, in the model's encoding; `None` when there are no
+    /// boxes: the frames are then sent as they are, in the form the bridge already made.
+    boxed: Option<(ImageData, ImageData)>,
     /// Perception and drawing, then encoding both frames (for the debug log).
     perceive_ms: u128,
     encode_ms: u128,
@@ -120,9 +121,9 @@ where
     })
 }
 
-/// Perception on two frames (decoded side by side when they came encoded), the boxes drawn
-/// in place on both and both encoded in `encoding`, side by side (CPU-bound: call on a
-/// blocking thread).
+/// Perception on two frames (decoded side by side when they came encoded), then, when it
+/// found boxes, the boxes drawn in place on both and both encoded in `encoding`, side by side
+/// (CPU-bound: call on a blocking thread).
 fn perceive(before: Frame, after: Frame, encoding: ImageEncoding) -> Result<Perceived, String> {
     let started = Instant::now();
     let (before, after) = both(|| pixels(before), || pixels(after))?;
@@ -138,7 +139,11 @@ fn perceive(before: Frame, after: Frame, encoding: ImageEncoding) -> Result<Perc
             .encode_rgba(image.as_raw(), image.width(), image.height())
             .map_err(|e| e.to_string())
     };
-    let (before, after) = both(|| boxed(before), || boxed(after))?;
+    let boxed = if changes.boxes.is_empty() {
+        None
+    } else {
+        Some(both(|| boxed(before), || boxed(after))?)
+    };
     Ok(Perceived {
         boxes: changes
             .boxes
@@ -153,8 +158,7 @@ fn perceive(before: Frame, after: Frame, encoding: ImageEncoding) -> Result<Perc
         whole_screen: changes.whole_screen,
         too_many: changes.too_many,
         unchanged,
-        before,
-        after,
+        boxed,
         perceive_ms,
         encode_ms: started.elapsed().as_millis() - perceive_ms,
     })
@@ -167,10 +171,14 @@ impl Reflector {
             .ok_or_else(|| unconfigured(self.table))
     }
 
+    /// The bridge that holds `frame`, asked with this reflector's frame timeout.
+    fn bridge(&self, frame: &FrameRef) -> Device {
+        Device::new(&self.bus, frame.device.clone()).with_timeout(self.frame_timeout)
+    }
+
     /// One frame from the bridge that holds it, in the form asked.
     async fn frame(&self, frame: &FrameRef, request: FrameRequest) -> Result<Frame, ServiceError> {
-        Device::new(&self.bus, frame.device.clone())
-            .with_timeout(self.frame_timeout)
+        self.bridge(frame)
             .frame(&frame.frame_id, request)
             .await
             .map_err(|e| {
@@ -185,23 +193,16 @@ impl Reflector {
     }
 
     /// The frames as the model is sent them (asked in its encoding: the bridge encodes each
-    /// once).
+    /// once, and has made the newest ones ahead for the operator's model).
     async fn images(&self, frames: &[FrameRef]) -> Result<Vec<ImageData>, ServiceError> {
         let encoding = self.model()?.config().image;
-        let fetched = futures::future::try_join_all(
-            frames
-                .iter()
-                .map(|f| self.frame(f, encoding.frame_request())),
-        )
-        .await?;
-        fetched
-            .into_iter()
-            .map(|frame| {
-                encoding
-                    .image_of(frame)
-                    .map_err(|e| internal(e.to_string()))
-            })
-            .collect()
+        futures::future::try_join_all(frames.iter().map(|f| async move {
+            encoding
+                .fetch(&self.bridge(f), &f.frame_id, None)
+                .await
+                .map_err(|e| ServiceError::new(ErrorCode::Unavailable, e))
+        }))
+        .await
     }
 
     /// One model call with the prompt and the images; the reply text, the call as a run
@@ -290,7 +291,13 @@ impl Reflector {
                     ("perception", &perceived.describe()),
                 ])
                 .map_err(|e| internal(e.to_string()))?;
-            let images = vec![perceived.before.clone(), perceived.after.clone()];
+            let images = match perceived.boxed.clone() {
+                Some((before, after)) => vec![before, after],
+                None => {
+                    self.images(&[request.before.clone(), request.after.clone()])
+                        .await?
+                }
+            };
             let (reply, call, prepare_ms) = self.ask(prompt, images, arrived).await?;
             let (verdict, error) = verdict::action(&reply);
             let error = error.or_else(|| match verdict {
@@ -382,5 +389,81 @@ impl Reflector {
         }
         .instrument(span)
         .await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use mobileuse_protocol::{DeviceSerial, FrameId, FrameMeta};
+
+    use super::*;
+
+    const W: u32 = 1080;
+    const H: u32 = 2400;
+
+    fn frame(id: &str, rgba: Vec<u8>) -> Frame {
+        Frame {
+            meta: FrameMeta {
+                frame_id: FrameId::new(id).unwrap(),
+                device: DeviceSerial::new("phone").unwrap(),
+                format: ImageFormat::Rgba8,
+                width: W,
+                height: H,
+                captured_at_ms: 0,
+                capture_method: "screencap-raw".into(),
+                content_hash: None,
+            },
+            bytes: rgba,
+        }
+    }
+
+    fn white() -> Vec<u8> {
+        vec![255; (W * H * 4) as usize]
+    }
+
+    /// `rgba` with a black rectangle at `x, y` (`w` x `h`).
+    fn with_block(mut rgba: Vec<u8>, x: u32, y: u32, w: u32, h: u32) -> Vec<u8> {
+        for row in y..y + h {
+            let start = ((row * W + x) * 4) as usize;
+            for px in rgba[start..start + (w * 4) as usize].chunks_exact_mut(4) {
+                px[..3].copy_from_slice(&[0, 0, 0]);
+            }
+        }
+        rgba
+    }
+
+    #[test]
+    fn without_boxes_nothing_is_encoded_here() {
+        let jpeg = ImageEncoding::Jpeg { quality: 80 };
+        let same = perceive(frame("a", white()), frame("b", white()), jpeg).unwrap();
+        assert!(same.unchanged && same.boxes.is_empty());
+        assert!(
+            same.boxed.is_none(),
+            "identical frames are sent as the bridge made them"
+        );
+        let whole = perceive(
+            frame("a", white()),
+            frame("b", with_block(white(), 0, 0, W, H)),
+            jpeg,
+        )
+        .unwrap();
+        assert!(whole.whole_screen && whole.boxes.is_empty());
+        assert!(whole.boxed.is_none());
+    }
+
+    #[test]
+    fn boxes_are_drawn_on_both_frames_in_the_models_encoding() {
+        let after = with_block(white(), 400, 1000, 300, 200);
+        let seen = perceive(frame("a", white()), frame("b", after), ImageEncoding::Png).unwrap();
+        assert!(!seen.boxes.is_empty() && !seen.whole_screen);
+        let (before, after) = seen.boxed.expect("boxed frames");
+        let b = seen.boxes[0];
+        for image in [before, after] {
+            let pixels = encode::decode(&image.bytes).unwrap();
+            assert_eq!((pixels.width, pixels.height), (W, H));
+            // The box's top edge, half way along it, is red in both frames.
+            let at = (((b.y) * W + b.x + b.width / 2) * 4) as usize;
+            assert_eq!(&pixels.rgba[at..at + 3], &[255, 0, 0], "box {b:?}");
+        }
     }
 }

@@ -36,7 +36,10 @@
 //! Run (release): `cargo build --release --workspace --bins && cargo bench -p mobileuse-e2e
 //! --bench step`. `MOBILEUSE_BENCH_MODEL_MS` (default `200`: every model call's latency),
 //! `MOBILEUSE_BENCH_TRANSITION_MS` (`300`), `MOBILEUSE_BENCH_REPEATS` (`3`: tasks per mode
-//! and theta) and `MOBILEUSE_BENCH_BASELINE_RUNS` (`1`: baseline tasks per mode) change it.
+//! and theta) and `MOBILEUSE_BENCH_BASELINE_RUNS` (`1`: baseline tasks per mode) change it;
+//! `MOBILEUSE_BENCH_RUST_LOG` sets the stack's log filter (default `warn`; e.g.
+//! `warn,mobileuse_reflectors=debug` prints each action reflection's fetch, Perception and
+//! encoding times), at some cost to the figures.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -141,6 +141,13 @@ fn reflector_script(setup: &Setup) -> Script {
     script
 }
 
+/// The stack's log filter: `MOBILEUSE_BENCH_RUST_LOG` (e.g. `mobileuse_reflectors=debug` for
+/// the action reflector's fetch/perceive/encode split), else warnings only. Every line is
+/// printed to the bench's stderr with its process's name.
+fn log_filter() -> String {
+    std::env::var("MOBILEUSE_BENCH_RUST_LOG").unwrap_or_else(|_| "warn".to_owned())
+}
+
 /// A scripted model process and its base URL.
 async fn start_model(dir: &Path, name: &str, script: &Script) -> (Proc, String) {
     let path = dir.join(format!("{name}.json"));
@@ -406,7 +413,8 @@ impl Rig {
             reflector_models.push(url);
         }
         let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-        let quiet = [("RUST_LOG", "warn")];
+        let filter = log_filter();
+        let quiet = [("RUST_LOG", filter.as_str())];
         stack.push(Named {
             name: "router".into(),
             proc: Proc::spawn_with_env(
