@@ -114,6 +114,13 @@ impl ImageEncoding {
         }
     }
 
+    /// What to ask the bridge for so that a frame arrives as a model with this encoding is
+    /// sent it: in this encoding, at `size` when the model's server would shrink it to that
+    /// ([`crate::CoordinateContract::image_size`]), else at the frame's own size.
+    pub fn model_form(self, size: Option<Size>) -> FrameRequest {
+        self.frame_request().sized(size)
+    }
+
     /// A frame the bridge holds, as a model with this encoding is sent it: asked of the
     /// bridge in this encoding (at `size`, when the model's server would shrink it to that),
     /// so the image is encoded once, next to the pixels, and sent on as it came. The error
@@ -124,9 +131,8 @@ impl ImageEncoding {
         frame_id: &FrameId,
         size: Option<Size>,
     ) -> Result<ImageData, String> {
-        let request = self.frame_request().sized(size);
         let served = device
-            .frame(frame_id, request)
+            .frame(frame_id, self.model_form(size))
             .await
             .map_err(|e| format!("cannot fetch frame {frame_id} from its device bridge: {e}"))?;
         self.image_of(served).map_err(|e| e.to_string())

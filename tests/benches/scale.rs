@@ -88,6 +88,8 @@ struct Row {
     wall_s: f64,
     succeeded: usize,
     steps: usize,
+    /// Per step sample: its index in its task.
+    step_index: Vec<u32>,
     step_s: Vec<f64>,
     model_ms: Vec<f64>,
     bridge_ms: Vec<f64>,
@@ -162,6 +164,7 @@ async fn run_row(setup: Setup) -> Row {
         wall_s: 0.0,
         succeeded: 0,
         steps: 0,
+        step_index: Vec::new(),
         step_s: Vec::new(),
         model_ms: Vec::new(),
         bridge_ms: Vec::new(),
@@ -187,6 +190,7 @@ async fn run_row(setup: Setup) -> Row {
             }
             for sample in heard.steps() {
                 row.steps += 1;
+                row.step_index.push(sample.step);
                 row.step_s.push(sample.wall_ms / 1000.0);
                 row.model_ms.push(sample.model_ms);
                 let (act, own) = sample
@@ -320,6 +324,48 @@ fn print_scale(rows: &[Row]) {
     println!("{load}");
 }
 
+/// Where the time of `row`'s steps went, by the step's index in its task (the tail of a
+/// many-phone row is told apart here: a burst at the start, or one kind of step).
+fn print_by_step(row: &Row) {
+    println!();
+    println!(
+        "Per step index, N = {} (ms, over the {} tasks):",
+        row.setup.phones, row.setup.phones
+    );
+    println!();
+    println!("| step | steps | wall p50 | wall p95 | wall max | model mean | outside the model mean | bridge own mean | act bus mean | rest mean |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let last = row.step_index.iter().copied().max().unwrap_or(0);
+    for step in 0..=last {
+        let pick = |values: &[f64]| -> Vec<f64> {
+            values
+                .iter()
+                .zip(&row.step_index)
+                .filter(|(_, i)| **i == step)
+                .map(|(v, _)| *v)
+                .collect()
+        };
+        let wall: Vec<f64> = pick(&row.step_s).iter().map(|s| s * 1000.0).collect();
+        if wall.is_empty() {
+            continue;
+        }
+        let model = pick(&row.model_ms);
+        let outside: Vec<f64> = wall.iter().zip(&model).map(|(w, m)| w - m).collect();
+        println!(
+            "| {step} | {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            wall.len(),
+            pct(&wall, 0.5),
+            pct(&wall, 0.95),
+            pct(&wall, 1.0),
+            mean(&model),
+            mean(&outside),
+            mean(&pick(&row.bridge_ms)),
+            mean(&pick(&row.act_bus_ms)),
+            mean(&pick(&row.rest_ms)),
+        );
+    }
+}
+
 fn print_reflection(rows: &[Row]) {
     println!();
     println!("| action reflectors | phones | tasks ok | wall s | reflections | queued p50 ms | queued mean ms | queued p95 ms | round trip p50 ms | step p50 s | load at start |");
@@ -383,6 +429,9 @@ async fn main() {
     }
     println!("Scale: one stack, N phones, one task each (Groceries, 9 steps), every model call {model_ms} ms");
     print_scale(&scale);
+    if let Some(largest) = scale.iter().max_by_key(|r| r.setup.phones) {
+        print_by_step(largest);
+    }
     println!();
     println!("Reflection-bound: {reflection_phones} phones, 5-step task, theta 0, each action reflector with its own model serving one request at a time in {reflector_ms} ms");
     print_reflection(&reflection);

@@ -105,8 +105,7 @@ pub(super) async fn execute(ctx: &Ctx<'_>, planned: &Planned) -> Result<Executed
         .model
         .config()
         .image
-        .frame_request()
-        .sized(ctx.contract.image_size());
+        .model_form(ctx.contract.image_size());
     let outcome = ctx
         .device
         .act_then_encode(
