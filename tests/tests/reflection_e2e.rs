@@ -438,8 +438,13 @@ async fn the_action_reflector_catches_typing_into_a_prefilled_field() {
     assert_eq!(outcomes.len(), 10, "one outcome per step");
     for o in &outcomes {
         let t = &o.timings;
+        // A fetch of a form the bridge encoded ahead can take under a millisecond; the
+        // first step's includes a settled capture (no frame exists yet), so it cannot.
         assert!(
-            t.image_ms > 0 && t.image_bytes > 20_000 && t.image_bytes <= 160 * 1024,
+            (t.image_ms > 0 || o.step > 0)
+                && t.image_ms < 10_000
+                && t.image_bytes > 20_000
+                && t.image_bytes <= 160 * 1024,
             "step {}: the screenshot's fetch and size are recorded: {t:?}",
             o.step
         );
