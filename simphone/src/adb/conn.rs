@@ -138,7 +138,7 @@ impl Conn {
                 let tx = lock_table(&self.streams).get(&local).cloned();
                 match tx {
                     Some(tx) => {
-                        let _ = tx.send(StreamEvent::Data(packet.data));
+                        let _ = tx.send(StreamEvent::Data(Vec::from(packet.data)));
                         self.send(Packet::new(A_OKAY, local, remote, Vec::new()))
                             .await
                     }

@@ -8,6 +8,7 @@
 //! `data_check` is not a CRC despite its historical name: it is the sum of the payload bytes.
 //! Peers at protocol version [`VERSION_SKIP_CHECKSUM`] or later send 0 and do not check it.
 
+use bytes::Bytes;
 use thiserror::Error;
 
 /// `CNXN`: connection handshake.
@@ -123,13 +124,14 @@ pub struct Packet {
     pub arg0: u32,
     /// Second argument.
     pub arg1: u32,
-    /// Payload.
-    pub data: Vec<u8>,
+    /// Payload: shared, so a large write is sent in slices of one buffer, never copied
+    /// into a packet of its own.
+    pub data: Bytes,
 }
 
 impl Packet {
     /// Builds a packet.
-    pub fn new(command: u32, arg0: u32, arg1: u32, data: impl Into<Vec<u8>>) -> Self {
+    pub fn new(command: u32, arg0: u32, arg1: u32, data: impl Into<Bytes>) -> Self {
         Self {
             command,
             arg0,
@@ -141,6 +143,13 @@ impl Packet {
     /// Serialises header and payload; the checksum is filled in when `with_checksum`.
     pub fn encode(&self, with_checksum: bool) -> Vec<u8> {
         let mut out = Vec::with_capacity(HEADER_LEN + self.data.len());
+        out.extend_from_slice(&self.header(with_checksum));
+        out.extend_from_slice(&self.data);
+        out
+    }
+
+    /// The 24-byte header; the checksum is filled in when `with_checksum`.
+    pub fn header(&self, with_checksum: bool) -> [u8; HEADER_LEN] {
         let check = if with_checksum {
             checksum(&self.data)
         } else {
@@ -148,17 +157,20 @@ impl Packet {
         };
         // Payloads are bounded by MAX_PAYLOAD, so the length always fits.
         let len = u32::try_from(self.data.len()).unwrap_or(u32::MAX);
-        for word in [
+        let mut out = [0u8; HEADER_LEN];
+        for (i, word) in [
             self.command,
             self.arg0,
             self.arg1,
             len,
             check,
             self.command ^ 0xffff_ffff,
-        ] {
-            out.extend_from_slice(&word.to_le_bytes());
+        ]
+        .iter()
+        .enumerate()
+        {
+            out[i * 4..i * 4 + 4].copy_from_slice(&word.to_le_bytes());
         }
-        out.extend_from_slice(&self.data);
         out
     }
 
@@ -203,7 +215,7 @@ impl Packet {
             command: header.command,
             arg0: header.arg0,
             arg1: header.arg1,
-            data,
+            data: Bytes::from(data),
         })
     }
 }

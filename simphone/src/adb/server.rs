@@ -126,6 +126,9 @@ pub async fn handle_connection(
     result
 }
 
+/// Payloads up to this size are copied next to their header and sent in one write.
+const SMALL_PAYLOAD: usize = 4096;
+
 /// The writer task: sends the packets queued on the returned channel, with checksums
 /// while `with_checksum` says the host wants them.
 fn spawn_writer(
@@ -135,8 +138,18 @@ fn spawn_writer(
     let (out_tx, mut out_rx) = mpsc::channel::<Packet>(64);
     let writer = tokio::spawn(async move {
         while let Some(packet) = out_rx.recv().await {
-            let bytes = packet.encode(with_checksum.load(Ordering::SeqCst));
-            if let Err(e) = write_half.write_all(&bytes).await {
+            let with_checksum = with_checksum.load(Ordering::SeqCst);
+            // A large payload goes out from its shared buffer after the header (the socket
+            // has no Nagle delay); a small one in one write with its header.
+            let written = if packet.data.len() > SMALL_PAYLOAD {
+                match write_half.write_all(&packet.header(with_checksum)).await {
+                    Ok(()) => write_half.write_all(&packet.data).await,
+                    Err(e) => Err(e),
+                }
+            } else {
+                write_half.write_all(&packet.encode(with_checksum)).await
+            };
+            if let Err(e) = written {
                 debug!(error = %e, "write to host failed");
                 break;
             }

@@ -5,6 +5,7 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use bytes::Bytes;
 use tokio::sync::Notify;
 
 use super::service::{Service, ShellFraming};
@@ -54,10 +55,11 @@ pub(super) async fn run_service(
             let Some(output) = runner.run(command_line).await else {
                 return Ok(());
             };
-            write_output(&mut stream, framing, &output).await?;
+            let exit_code = output.exit_code;
+            write_output(&mut stream, framing, output).await?;
             if framing == ShellFraming::V2 {
                 stream
-                    .write(&shell_v2::encode(shell_v2::ID_EXIT, &[output.exit_code]))
+                    .write(&shell_v2::encode(shell_v2::ID_EXIT, &[exit_code]))
                     .await?;
             }
             stream.close().await;
@@ -93,12 +95,12 @@ pub(super) async fn run_service(
 async fn write_output(
     stream: &mut Stream,
     framing: ShellFraming,
-    output: &CommandOutput,
+    output: CommandOutput,
 ) -> Result<(), StreamClosed> {
     match framing {
         ShellFraming::Raw => {
-            stream.write(&output.stdout).await?;
-            stream.write(&output.stderr).await
+            stream.write_shared(Bytes::from(output.stdout)).await?;
+            stream.write_shared(Bytes::from(output.stderr)).await
         }
         ShellFraming::V2 => {
             for (id, bytes) in [

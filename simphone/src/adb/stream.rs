@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
+use bytes::Bytes;
 use tokio::sync::mpsc;
 
 use super::packet::{Packet, A_CLSE, A_WRTE};
@@ -46,14 +47,18 @@ pub(super) struct Stream {
 impl Stream {
     /// Sends `bytes` as WRTEs, waiting for the host's OKAY after each one.
     pub(super) async fn write(&mut self, bytes: &[u8]) -> Result<(), StreamClosed> {
-        for chunk in bytes.chunks(self.max_payload) {
+        self.write_shared(Bytes::copy_from_slice(bytes)).await
+    }
+
+    /// Like [`Stream::write`], each WRTE a slice of `bytes` (a 10 MB screenshot is never
+    /// copied on its way to the socket).
+    pub(super) async fn write_shared(&mut self, bytes: Bytes) -> Result<(), StreamClosed> {
+        let mut at = 0;
+        while at < bytes.len() {
+            let chunk = bytes.slice(at..bytes.len().min(at + self.max_payload));
+            at += chunk.len();
             self.out
-                .send(Packet::new(
-                    A_WRTE,
-                    self.local_id,
-                    self.remote_id,
-                    chunk.to_vec(),
-                ))
+                .send(Packet::new(A_WRTE, self.local_id, self.remote_id, chunk))
                 .await
                 .map_err(|_| StreamClosed)?;
             loop {
