@@ -31,6 +31,8 @@ pub enum IdError {
         value: String,
         ch: char,
     },
+    #[error("{kind} cannot be {value:?}: that names a folder, not a {kind}")]
+    Dots { kind: &'static str, value: String },
     #[error("key chunk {chunk:?} is not a percent-encoded device serial")]
     BadChunk { chunk: String },
 }
@@ -56,6 +58,14 @@ fn check_plain(kind: &'static str, value: &str) -> Result<(), IdError> {
             kind,
             value: value.to_owned(),
             ch,
+        });
+    }
+    // Ids name files and folders too (a run's records, a journal): `.` and `..` would
+    // name the folder itself or its parent.
+    if value == "." || value == ".." {
+        return Err(IdError::Dots {
+            kind,
+            value: value.to_owned(),
         });
     }
     Ok(())
@@ -306,6 +316,17 @@ mod tests {
         assert!(TaskId::new("").is_err());
         assert!(TaskId::new("x".repeat(200)).is_err());
         assert!(TaskId::new("task-1.ok:2_x").is_ok());
+    }
+
+    #[test]
+    fn plain_ids_never_name_a_folder_or_its_parent() {
+        for dots in [".", ".."] {
+            let err = TaskId::new(dots).unwrap_err();
+            assert!(err.to_string().contains("names a folder"), "{err}");
+            assert!(FrameId::new(dots).is_err());
+        }
+        assert!(TaskId::new("...").is_ok(), "an ordinary file name");
+        assert!(TaskId::new(".hidden").is_ok());
     }
 
     #[test]

@@ -437,10 +437,10 @@ async fn with_a_token_every_request_needs_it_and_beyond_loopback_there_is_no_con
     )
     .await;
     assert!(code == 400 || code == 404, "{code} {text}");
-    // `..` as a run (sent raw: an HTTP client would normalize it away) names no run.
+    // `..` as a run (sent raw: an HTTP client would normalize it away) is no task id.
     let reply = raw_get(&base, "/runs/%2E%2E/report", token).await;
     assert!(reply.starts_with("HTTP/1.1 400"), "{reply}");
-    assert!(reply.contains("names no run"), "{reply}");
+    assert!(reply.contains("names a folder"), "{reply}");
     assert!(console.terminate(5).await.success());
 
     // Beyond loopback without a token: refused, saying what to do.
