@@ -7,7 +7,8 @@
 //! - [`telemetry::init`]: the one tracing setup.
 //! - [`shutdown::Shutdown`]: SIGTERM/Ctrl-C read on a thread of its own; a second signal
 //!   exits at once, and a role process exits within [`EXIT_GRACE`] of the first.
-//! - [`dirs`]: the default data and state directories.
+//! - [`dirs`]: the default data and state directories; [`memory`]: freed frame-sized
+//!   buffers kept for reuse ([`memory::keep_freed_buffers`], first thing in every `main`).
 //! - [`process`]: signals for child processes (used by `mobileuse up` and the tests).
 //! - [`start`]: the shared start of a role process: trace, resolve, open the bus, declare
 //!   liveliness, then hand over to the role's `run`; [`role_main`] is a role's whole `main`.
@@ -15,6 +16,7 @@
 pub mod bus_args;
 pub mod config;
 pub mod dirs;
+pub mod memory;
 pub mod process;
 pub mod role_main;
 pub mod secure;

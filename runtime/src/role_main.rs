@@ -55,6 +55,7 @@ struct RoleCli<A: clap::Args> {
 /// The `main` of a role process: flags (a usage error exits as clap does), then
 /// [`crate::start`] on a multi-threaded Tokio runtime.
 pub fn role_main<A: RoleArgs>() -> anyhow::Result<()> {
+    crate::memory::keep_freed_buffers();
     let binary = std::env::args()
         .next()
         .and_then(|path| {

@@ -67,6 +67,8 @@ fn parse_size(size: &str) -> anyhow::Result<(u32, u32)> {
 
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
+    // A phone serves 10 MB screenshots several times a second: keep their buffers for reuse.
+    mobileuse_runtime::memory::keep_freed_buffers();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
