@@ -272,10 +272,11 @@ impl Reflector {
             )
             .await?;
             let fetch_ms = arrived.elapsed().as_millis();
-            let perceived = tokio::task::spawn_blocking(move || perceive(before, after, encoding))
-                .await
-                .map_err(|e| internal(format!("perception stopped: {e}")))?
-                .map_err(internal)?;
+            let mut perceived =
+                tokio::task::spawn_blocking(move || perceive(before, after, encoding))
+                    .await
+                    .map_err(|e| internal(format!("perception stopped: {e}")))?
+                    .map_err(internal)?;
             debug!(
                 fetch_ms,
                 perceive_ms = perceived.perceive_ms,
@@ -291,7 +292,7 @@ impl Reflector {
                     ("perception", &perceived.describe()),
                 ])
                 .map_err(|e| internal(e.to_string()))?;
-            let images = match perceived.boxed.clone() {
+            let images = match perceived.boxed.take() {
                 Some((before, after)) => vec![before, after],
                 None => {
                     self.images(&[request.before.clone(), request.after.clone()])
