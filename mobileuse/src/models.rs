@@ -80,7 +80,7 @@ async fn screenshot(image: Option<&std::path::Path>) -> anyhow::Result<(Vec<u8>,
                 let config = simphone::PhoneConfig::default();
                 let mut phone =
                     simphone::Phone::new(config, Arc::new(simphone::Faults::default()))?;
-                Ok(phone.screencap_png()?.as_ref().clone())
+                Ok(phone.screencap_png()?.to_vec())
             })
             .await??;
             let size = png_size(&png).context("the simulated phone's frame")?;

@@ -16,11 +16,13 @@ pub mod sync;
 use std::future::Future;
 use std::pin::Pin;
 
+use bytes::Bytes;
+
 /// What a finished shell command produced.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct CommandOutput {
-    /// Bytes for standard output.
-    pub stdout: Vec<u8>,
+    /// Bytes for standard output (shared: a screenshot is handed out without a copy).
+    pub stdout: Bytes,
     /// Bytes for standard error.
     pub stderr: Vec<u8>,
     /// Exit status (only transmitted over shell protocol v2).
@@ -29,7 +31,7 @@ pub struct CommandOutput {
 
 impl CommandOutput {
     /// A successful command that printed `text`.
-    pub fn ok(text: impl Into<Vec<u8>>) -> Self {
+    pub fn ok(text: impl Into<Bytes>) -> Self {
         Self {
             stdout: text.into(),
             stderr: Vec::new(),
@@ -40,7 +42,7 @@ impl CommandOutput {
     /// A failed command with a message on standard error.
     pub fn fail(code: u8, message: impl Into<Vec<u8>>) -> Self {
         Self {
-            stdout: Vec::new(),
+            stdout: Bytes::new(),
             stderr: message.into(),
             exit_code: code,
         }
@@ -48,9 +50,19 @@ impl CommandOutput {
 
     /// Appends another command's output (for `;` and `&&` sequences).
     pub fn append(&mut self, other: CommandOutput) {
-        self.stdout.extend(other.stdout);
+        self.print(&other.stdout);
         self.stderr.extend(other.stderr);
         self.exit_code = other.exit_code;
+    }
+
+    /// Appends `more` to standard output.
+    pub fn print(&mut self, more: &[u8]) {
+        if more.is_empty() {
+            return;
+        }
+        let mut out = Vec::from(std::mem::take(&mut self.stdout));
+        out.extend_from_slice(more);
+        self.stdout = out.into();
     }
 }
 

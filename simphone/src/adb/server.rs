@@ -220,7 +220,7 @@ mod tests {
                     CommandOutput::ok(vec![b'x'; 10_000])
                 } else {
                     CommandOutput {
-                        stdout: command_line.into_bytes(),
+                        stdout: command_line.into_bytes().into(),
                         stderr: b"E".to_vec(),
                         exit_code: 3,
                     }

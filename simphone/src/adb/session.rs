@@ -99,13 +99,13 @@ async fn write_output(
 ) -> Result<(), StreamClosed> {
     match framing {
         ShellFraming::Raw => {
-            stream.write_shared(Bytes::from(output.stdout)).await?;
+            stream.write_shared(output.stdout).await?;
             stream.write_shared(Bytes::from(output.stderr)).await
         }
         ShellFraming::V2 => {
             for (id, bytes) in [
-                (shell_v2::ID_STDOUT, &output.stdout),
-                (shell_v2::ID_STDERR, &output.stderr),
+                (shell_v2::ID_STDOUT, &output.stdout[..]),
+                (shell_v2::ID_STDERR, &output.stderr[..]),
             ] {
                 for chunk in bytes.chunks(SHELL_V2_CHUNK) {
                     stream.write(&shell_v2::encode(id, chunk)).await?;
@@ -225,7 +225,7 @@ impl Interactive<'_> {
             return Ok(false);
         };
         self.status = output.exit_code;
-        let mut merged = output.stdout;
+        let mut merged = Vec::from(output.stdout);
         merged.extend(output.stderr);
         if crlf {
             merged = String::from_utf8_lossy(&merged)

@@ -25,6 +25,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
+use bytes::Bytes;
 use thiserror::Error;
 
 pub use action::{
@@ -122,8 +123,8 @@ struct FrameCache {
     frame: Arc<Frame>,
     /// Whether the focused field's caret is drawn in it.
     caret: bool,
-    raw: Option<Arc<Vec<u8>>>,
-    png: Option<Arc<Vec<u8>>>,
+    raw: Option<Bytes>,
+    png: Option<Bytes>,
 }
 
 /// The simulated phone. Not thread-safe by itself; [`crate::SimPhone`] keeps it behind a mutex.
@@ -268,10 +269,10 @@ impl Phone {
     }
 
     /// Bytes of `screencap` (raw, with header).
-    pub fn screencap_raw(&mut self) -> Result<Arc<Vec<u8>>, PhoneError> {
+    pub fn screencap_raw(&mut self) -> Result<Bytes, PhoneError> {
         let cache = self.cached()?;
         if cache.raw.is_none() {
-            cache.raw = Some(Arc::new(cache.frame.to_raw_screencap()));
+            cache.raw = Some(cache.frame.to_raw_screencap().into());
         }
         cache
             .raw
@@ -280,10 +281,10 @@ impl Phone {
     }
 
     /// Bytes of `screencap -p` (PNG).
-    pub fn screencap_png(&mut self) -> Result<Arc<Vec<u8>>, PhoneError> {
+    pub fn screencap_png(&mut self) -> Result<Bytes, PhoneError> {
         let cache = self.cached()?;
         if cache.png.is_none() {
-            cache.png = Some(Arc::new(cache.frame.to_png()?));
+            cache.png = Some(cache.frame.to_png()?.into());
         }
         cache
             .png

@@ -130,7 +130,7 @@ fn report_start(
         Err(_) => format!("Error: Activity not started, unable to resolve Intent {{ {description} flg=0x10000000 }}\n"),
     };
     CommandOutput {
-        stdout: starting.into_bytes(),
+        stdout: starting.into_bytes().into(),
         stderr: stderr.into_bytes(),
         exit_code: 1,
     }

@@ -12,7 +12,7 @@ pub fn cat(phone: &Phone, args: &[&str], stdin: &[u8]) -> CommandOutput {
     let mut result = CommandOutput::default();
     for path in args {
         match phone.read_file(path) {
-            Some(bytes) => result.stdout.extend_from_slice(bytes),
+            Some(bytes) => result.print(bytes),
             None => {
                 result
                     .stderr
@@ -160,9 +160,7 @@ pub fn which(args: &[&str]) -> CommandOutput {
     let mut result = CommandOutput::default();
     for a in args {
         if KNOWN.contains(a) {
-            result
-                .stdout
-                .extend(format!("/system/bin/{a}\n").into_bytes());
+            result.print(format!("/system/bin/{a}\n").as_bytes());
         } else {
             result.exit_code = 1;
         }

@@ -21,6 +21,8 @@ pub mod uiautomator;
 pub mod wm;
 pub mod words;
 
+use bytes::Bytes;
+
 use crate::adb::CommandOutput;
 use crate::fault::Faults;
 use crate::phone::Phone;
@@ -56,7 +58,7 @@ impl Shell<'_> {
             if !run {
                 continue;
             }
-            let mut stdin = Vec::new();
+            let mut stdin = Bytes::new();
             let mut last = CommandOutput::default();
             let mut stderr = Vec::new();
             for command in &pipeline.commands {
@@ -66,7 +68,7 @@ impl Shell<'_> {
                         input = self
                             .phone
                             .read_file(path)
-                            .map(<[u8]>::to_vec)
+                            .map(Bytes::copy_from_slice)
                             .unwrap_or_default();
                     }
                 }
@@ -92,15 +94,15 @@ impl Shell<'_> {
             match (&r.target, r.fd) {
                 (Target::Fd(1), 2) => {
                     let e = std::mem::take(&mut result.stderr);
-                    result.stdout.extend(e);
+                    result.print(&e);
                 }
                 (Target::Fd(2), 1) => {
                     let o = std::mem::take(&mut result.stdout);
-                    result.stderr.extend(o);
+                    result.stderr.extend_from_slice(&o);
                 }
                 (Target::File(path), fd @ (1 | 2)) => {
                     let bytes = if fd == 1 {
-                        std::mem::take(&mut result.stdout)
+                        Vec::from(std::mem::take(&mut result.stdout))
                     } else {
                         std::mem::take(&mut result.stderr)
                     };

@@ -27,10 +27,10 @@ pub fn run(phone: &mut Phone, args: &[&str]) -> CommandOutput {
     };
     match (bytes, file) {
         (Ok(bytes), Some(path)) => {
-            phone.write_file(path, bytes.as_ref().clone());
+            phone.write_file(path, bytes.to_vec());
             CommandOutput::default()
         }
-        (Ok(bytes), None) => CommandOutput::ok(bytes.as_ref().clone()),
+        (Ok(bytes), None) => CommandOutput::ok(bytes),
         (Err(e), _) => CommandOutput::fail(1, format!("screencap: {e}\n")),
     }
 }

@@ -224,7 +224,7 @@ fn screencap_raw_and_png() {
         let png = sh.run_line("screencap -p").stdout;
         assert_eq!(&png[..4], b"\x89PNG");
         sh.run_line("screencap -p /sdcard/s.png");
-        assert_eq!(sh.phone.read_file("/sdcard/s.png"), Some(png.as_slice()));
+        assert_eq!(sh.phone.read_file("/sdcard/s.png"), Some(&png[..]));
     });
 }
 
