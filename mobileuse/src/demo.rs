@@ -105,7 +105,7 @@ async fn play(common: &Common, sim: &SimStack, shutdown: &Shutdown) -> anyhow::R
         ports: SimPorts::default(),
     };
     println!("task             {INSTRUCTION}");
-    let runs = runs_dir();
+    let runs = runs_dir(common)?;
     let before = record_names(&runs);
     let code = submit_and_follow(&bus, &args, device, shutdown).await;
     bus.close().await;
@@ -125,11 +125,11 @@ async fn play(common: &Common, sim: &SimStack, shutdown: &Shutdown) -> anyhow::R
     Ok(code)
 }
 
-/// Where the stack's recorder writes (`MOBILEUSE_RUNS_DIR`, else the default).
-fn runs_dir() -> PathBuf {
-    std::env::var_os("MOBILEUSE_RUNS_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(mobileuse_recorder::store::default_runs_dir)
+/// Where the stack's recorder writes (`MOBILEUSE_RUNS_DIR`, else the config file's
+/// `[recorder] runs_dir`, else the default).
+fn runs_dir(common: &Common) -> anyhow::Result<PathBuf> {
+    let flag = std::env::var_os("MOBILEUSE_RUNS_DIR").map(PathBuf::from);
+    mobileuse_recorder::runs_dir(flag, common)
 }
 
 fn record_names(runs: &Path) -> HashSet<String> {

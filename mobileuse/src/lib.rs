@@ -127,7 +127,8 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 return Ok(interrupted());
             }
         }
-        Command::Console(args) => {
+        Command::Console(mut args) => {
+            args.runs.resolve(&common)?;
             let Some(bus) = open(&common, wait, &shutdown).await? else {
                 return Ok(interrupted());
             };
@@ -135,11 +136,16 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             bus.close().await;
         }
         Command::Secure(args) => secure::run(args)?,
-        Command::Runs(args) => runs::run(args)?,
-        Command::Report(args) => {
+        Command::Runs(mut args) => {
+            args.dir.resolve(&common)?;
+            runs::run(args)?
+        }
+        Command::Report(mut args) => {
+            args.dir.resolve(&common)?;
             report::run(args)?;
         }
-        Command::Replay(args) => {
+        Command::Replay(mut args) => {
+            args.dir.resolve(&common)?;
             let Some(bus) = open(&common, wait, &shutdown).await? else {
                 return Ok(interrupted());
             };

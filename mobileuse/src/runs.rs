@@ -7,17 +7,25 @@ use anyhow::Context;
 use mobileuse_protocol::TaskResult;
 use mobileuse_recorder::record::Record;
 use mobileuse_recorder::store::default_runs_dir;
+use mobileuse_runtime::Common;
 
 /// Where the records are; shared by `runs`, `report` and `replay`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RunsDir {
-    /// The runs directory [default: $XDG_DATA_HOME/mobileuse/runs or
-    /// ~/.local/share/mobileuse/runs].
+    /// The runs directory [default: the config file's `[recorder] runs_dir`, else
+    /// $XDG_DATA_HOME/mobileuse/runs or ~/.local/share/mobileuse/runs].
     #[arg(long, env = "MOBILEUSE_RUNS_DIR")]
     pub runs_dir: Option<PathBuf>,
 }
 
 impl RunsDir {
+    /// Fills in the folder the recorder writes to when no flag named one: the config file's
+    /// `[recorder] runs_dir`, else the default. Every command reading records calls it first.
+    pub fn resolve(&mut self, common: &Common) -> anyhow::Result<()> {
+        self.runs_dir = Some(mobileuse_recorder::runs_dir(self.runs_dir.take(), common)?);
+        Ok(())
+    }
+
     pub fn path(&self) -> PathBuf {
         self.runs_dir.clone().unwrap_or_else(default_runs_dir)
     }

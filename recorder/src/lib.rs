@@ -54,6 +54,16 @@ pub struct RecorderConfig {
     pub runs_dir: PathBuf,
 }
 
+/// Where the recorder writes, for the commands that read its records (`mobileuse runs`,
+/// `report`, `replay`, `console`, `demo`): `flag` (`--runs-dir` or `MOBILEUSE_RUNS_DIR`), else
+/// the config file's `[recorder] runs_dir`, else the default; the recorder's own order.
+pub fn runs_dir(flag: Option<PathBuf>, common: &Common) -> anyhow::Result<PathBuf> {
+    let file: RecorderFile = common.file.section(Role::Recorder.as_str())?;
+    Ok(flag
+        .or(file.runs_dir)
+        .unwrap_or_else(store::default_runs_dir))
+}
+
 impl RoleArgs for RecorderArgs {
     type Config = RecorderConfig;
     const ABOUT: &'static str = "Runs the Recorder on the MobileUse bus: a run record per task.";
@@ -63,13 +73,8 @@ impl RoleArgs for RecorderArgs {
     }
 
     fn resolve(&self, common: &Common) -> anyhow::Result<RecorderConfig> {
-        let file: RecorderFile = common.file.section(self.table())?;
         Ok(RecorderConfig {
-            runs_dir: self
-                .runs_dir
-                .clone()
-                .or(file.runs_dir)
-                .unwrap_or_else(store::default_runs_dir),
+            runs_dir: runs_dir(self.runs_dir.clone(), common)?,
         })
     }
 

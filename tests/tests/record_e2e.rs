@@ -107,9 +107,14 @@ async fn a_recorder_killed_mid_run_still_leaves_a_whole_record_a_report_and_a_re
 async fn runs_output(runs: &Path, args: &[&str]) -> String {
     let mut command = vec!["runs", "--runs-dir", runs.to_str().unwrap()];
     command.extend_from_slice(args);
-    let mut p = Proc::spawn("mobileuse", &command);
-    let status = within(30, "mobileuse runs", p.child.wait()).await.unwrap();
-    assert!(status.success(), "mobileuse runs {args:?}");
+    mobileuse_output(&command).await
+}
+
+/// What `mobileuse ARGS` printed; it must succeed.
+async fn mobileuse_output(args: &[&str]) -> String {
+    let mut p = Proc::spawn("mobileuse", args);
+    let status = within(30, "mobileuse", p.child.wait()).await.unwrap();
+    assert!(status.success(), "mobileuse {args:?}");
     // The output readers may still be draining the pipes.
     tokio::time::sleep(Duration::from_millis(200)).await;
     let mut lines = Vec::new();
@@ -125,6 +130,28 @@ async fn runs_commands(record: &Record, runs: &Path) {
     assert!(
         list.contains(&record.name) && list.contains("success") && list.contains("9 steps"),
         "{list}"
+    );
+    // Without --runs-dir: where the config file sends the recorder (`[recorder] runs_dir`),
+    // and --runs-dir still wins over it.
+    let config_dir = TempDir::new("config");
+    let config = config_dir.path().join("mobileuse.toml");
+    std::fs::write(&config, format!("[recorder]\nruns_dir = {runs:?}\n")).unwrap();
+    let config = config.to_str().unwrap();
+    let listed = mobileuse_output(&["--config", config, "runs", "list"]).await;
+    assert!(listed.contains(&record.name), "{listed}");
+    let empty = TempDir::new("no-runs");
+    let elsewhere = mobileuse_output(&[
+        "--config",
+        config,
+        "runs",
+        "--runs-dir",
+        empty.path().to_str().unwrap(),
+        "list",
+    ])
+    .await;
+    assert!(
+        !elsewhere.contains(&record.name) && elsewhere.contains("no run records"),
+        "{elsewhere}"
     );
     let show = runs_output(runs, &["show", &record.name]).await;
     assert!(
