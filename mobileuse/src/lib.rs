@@ -20,6 +20,7 @@
 //!   ([`secure`]).
 
 pub mod act;
+pub mod cancel;
 pub mod console;
 pub mod demo;
 pub mod devices;
@@ -82,6 +83,8 @@ pub enum Command {
     Console(console::ConsoleArgs),
     /// Run a task: submit it to an operator and follow its steps until it ends.
     Run(run::RunArgs),
+    /// Stop a running task, whichever operator runs it.
+    Cancel(cancel::CancelArgs),
     /// Run a task suite on simulated phones and judge each end state (`--ablation`: the
     /// paper's six configurations).
     Eval(eval::EvalArgs),
@@ -172,6 +175,14 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => return run::run(&common, args, wait, shutdown).await,
         Command::Eval(args) => return eval::run(&common, args, shutdown).await,
         Command::Router(args) => up::router(&common, args, shutdown).await?,
+        Command::Cancel(args) => {
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
+            };
+            let code = cancel::run(&bus, args).await;
+            bus.close().await;
+            return code;
+        }
         Command::Devices(args) => {
             let Some(bus) = open(&common, wait, &shutdown).await? else {
                 return Ok(interrupted());

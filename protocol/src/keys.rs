@@ -250,6 +250,12 @@ impl Keys {
         )
     }
 
+    /// `{root}/svc/operator/*/cancel` — every operator instance's cancel queryable (`mobileuse
+    /// cancel`, which does not know which operator runs the task).
+    pub fn all_operator_cancels(&self) -> String {
+        format!("{}/svc/{}/*/cancel", self.root, Role::Operator.as_str())
+    }
+
     /// The one role that writes what is read on `key` (a concrete key or a pattern), or `None`
     /// when several roles do or the key is not ours:
     ///
@@ -454,6 +460,7 @@ mod tests {
         let inst = InstanceId::new("op-1").unwrap();
         assert_eq!(k.operator_status(&inst), "lab/svc/operator/op-1/status");
         assert_eq!(k.operator_cancel(&inst), "lab/svc/operator/op-1/cancel");
+        assert_eq!(k.all_operator_cancels(), "lab/svc/operator/*/cancel");
         for (key, writer) in [
             (k.task_event(&task), Some(Role::Operator)),
             (k.all_task_events(), Some(Role::Operator)),

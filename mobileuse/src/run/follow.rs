@@ -162,6 +162,34 @@ pub(crate) async fn cancel(
     Ok(reply.body.cancelling)
 }
 
+/// Asks every operator to cancel `task_id` (for a caller that does not know which runs it):
+/// each operator that answered, and whether the task was running there.
+pub(crate) async fn cancel_anywhere(
+    bus: &Bus,
+    task_id: &TaskId,
+) -> anyhow::Result<Vec<(InstanceId, bool)>> {
+    let request = TaskCancelRequest {
+        task_id: task_id.clone(),
+    };
+    let replies = bus
+        .query_all::<TaskCancelRequest, TaskCancelReply>(
+            &bus.keys().all_operator_cancels(),
+            request,
+            STATUS_TIMEOUT,
+        )
+        .await
+        .context("cannot ask the operators to cancel")?;
+    Ok(replies
+        .into_iter()
+        .map(|r| {
+            (
+                r.sender.instance,
+                r.body.cancelling && r.body.task_id == *task_id,
+            )
+        })
+        .collect())
+}
+
 /// Submits the task on `device` to an alive operator, then follows it; the exit code says
 /// whether it succeeded.
 pub(crate) async fn submit_and_follow(
@@ -187,7 +215,9 @@ pub(crate) async fn submit_and_follow(
     match follow(bus, submitted, &mut terminal, timeout, shutdown).await? {
         Followed::Finished(result) => terminal.finish(&task_id, result),
         Followed::Interrupted => {
-            eprintln!("stopped following task {task_id}; it goes on in the operator");
+            eprintln!(
+                "stopped following task {task_id}; it goes on in the operator (`mobileuse cancel {task_id}` stops it)"
+            );
             Ok(crate::interrupted())
         }
     }
@@ -340,8 +370,9 @@ impl Follow<'_> {
                     }
                 }
                 () = &mut deadline => bail!(
-                    "task {} did not end within {} s; it goes on in the operator",
-                    self.task_id, timeout.as_secs()
+                    "task {} did not end within {} s; it goes on in the operator \
+                     (`mobileuse cancel {}` stops it)",
+                    self.task_id, timeout.as_secs(), self.task_id
                 ),
                 () = shutdown.wait() => return Ok(Followed::Interrupted),
             }

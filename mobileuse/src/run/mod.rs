@@ -18,7 +18,9 @@ use mobileuse_runtime::Common;
 
 use crate::sim::{SimPorts, SimStack};
 
-pub(crate) use follow::{cancel, follow, submit, submit_and_follow, Followed, Watcher};
+pub(crate) use follow::{
+    cancel, cancel_anywhere, follow, submit, submit_and_follow, Followed, Watcher,
+};
 pub(crate) use print::{describe, reflection_text};
 
 #[derive(Debug, clap::Args)]

@@ -1,0 +1,101 @@
+//! `mobileuse cancel TASK_ID` through the real stack: the Groceries task on the simulated
+//! phone (router, bridge, operator, `mobileuse run`), cancelled mid-run by id alone; the run
+//! ends cancelled and no step starts after it. Cancelling it again, or a task no operator
+//! knows, fails with advice.
+
+use std::time::Duration;
+
+use mobileuse_e2e::groceries::{note_steps, run_task};
+use mobileuse_e2e::{finish, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
+use mobileuse_protocol::{Role, TaskEvent, TaskEventKind, TaskId, TaskOutcome};
+use mobileuse_test_support::{Script, ScriptedModel};
+
+/// `mobileuse cancel ID` against `router`: its exit code and what it printed.
+async fn cancel(router: &Router, id: &str) -> (Option<i32>, String) {
+    let mut p = Proc::spawn("mobileuse", &["--connect", &router.endpoint, "cancel", id]);
+    let (code, lines) = finish(&mut p, 30).await;
+    (code, lines.join("\n"))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_running_task_is_cancelled_by_its_id_alone() {
+    let router = Router::start().await;
+    let rig = PhoneRig::start(&router).await;
+    // Slow replies: the task is still running when it is cancelled.
+    let steps = note_steps().into_iter().map(|s| s.latency(400)).collect();
+    let model = ScriptedModel::start(Script::for_role("operator", steps))
+        .await
+        .unwrap();
+    let journal = TempDir::new("journal");
+    let _operator = spawn_operator(&router, &model.base_url(), journal.path());
+    router.wait_for_role(Role::Operator).await;
+    let watcher = router.client(Role::Cli, "watcher").await;
+    let events = watcher
+        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
+        .await
+        .unwrap();
+
+    let mut run = run_task(&router, &rig.serial);
+    let task_id: TaskId = within(120, "step 1 finishes", async {
+        loop {
+            let (_, event) = events.recv().await.expect("events");
+            let event = event.unwrap().body;
+            if event.event == (TaskEventKind::StepFinished { step: 1 }) {
+                return event.task_id;
+            }
+        }
+    })
+    .await;
+
+    let (code, said) = cancel(&router, task_id.as_str()).await;
+    assert_eq!(code, Some(0), "{said}");
+    assert!(
+        said.contains(&format!("task {task_id}")) && said.contains("is cancelling it"),
+        "{said}"
+    );
+
+    // The run ends cancelled, and nothing starts after the finish.
+    let (code, lines) = finish(&mut run, 60).await;
+    assert_ne!(code, Some(0), "a cancelled run is not a success: {lines:?}");
+    let ended = within(30, "the task's Finished event", async {
+        loop {
+            let (_, event) = events.recv().await.expect("events");
+            let event = event.unwrap().body;
+            if event.task_id != task_id {
+                continue;
+            }
+            match event.event {
+                TaskEventKind::Finished { result } => return (result.outcome, result.reason),
+                TaskEventKind::StepStarted { step } => assert!(step <= 3, "step {step} began"),
+                _ => {}
+            }
+        }
+    })
+    .await;
+    assert_eq!(ended.0, TaskOutcome::Cancelled, "{ended:?}");
+    assert!(ended.1.contains("cancelled by cli/"), "{ended:?}");
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    while let Ok(Some((_, Ok(event)))) =
+        tokio::time::timeout(Duration::from_millis(50), events.recv()).await
+    {
+        assert!(
+            !matches!(event.body.event, TaskEventKind::StepStarted { .. }),
+            "a step started after the task was cancelled: {:?}",
+            event.body
+        );
+    }
+
+    // Again: nobody runs it now.
+    let (code, said) = cancel(&router, task_id.as_str()).await;
+    assert_eq!(code, Some(1), "{said}");
+    assert!(
+        said.contains("no operator is running task") && said.contains("runs show"),
+        "{said}"
+    );
+    let (code, said) = cancel(&router, "never-submitted").await;
+    assert_eq!(code, Some(1), "{said}");
+    assert!(said.contains("(asked 1)"), "{said}");
+    // Not a task id at all: refused before the bus.
+    let (code, said) = cancel(&router, "a/b").await;
+    assert_eq!(code, Some(2), "{said}");
+}
