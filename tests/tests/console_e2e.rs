@@ -2,7 +2,8 @@
 //! behind a real adb server, bridge, operator, recorder, `mobileuse console`, the scripted
 //! model). The Groceries task started from the page's form shows its steps while it runs,
 //! then success and the note on the phone; its report opens from the run history with its
-//! step cards; a second task is cancelled from the page and stops. The form's bad input gets
+//! step cards; a second task is cancelled from the page and stops, and a third, started by
+//! `mobileuse run`, from its row in the run history. The form's bad input gets
 //! the console's own error; knowledge search finds a stored tip. A PNG of the page is written (`docs/console.png` with
 //! `MOBILEUSE_UPDATE_DOCS=1`).
 
@@ -340,6 +341,63 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
         record.reason.contains("cancelled by cli/"),
         "{}",
         record.reason
+    );
+
+    // A third task, started outside the console (`mobileuse run`): the history lists it
+    // running, with a cancel button that stops it.
+    let mut outside = Proc::spawn(
+        "mobileuse",
+        &[
+            "--connect",
+            &router.endpoint,
+            "run",
+            "--device",
+            serial,
+            "--max-steps",
+            "30",
+            "Wait for the app to load",
+        ],
+    );
+    let third = browser
+        .wait_for(
+            60,
+            "the outside task running in the history, with a cancel button",
+            &format!(
+                "document.getElementById('refresh-runs').click();
+                 const row = [...document.querySelectorAll('#runs tbody tr')]
+                   .find(r => r.dataset.task !== {task_id:?} && r.dataset.task !== {second:?}
+                              && r.querySelector('button.cancel-run'));
+                 return row ? row.dataset.task : false;"
+            ),
+        )
+        .await
+        .as_str()
+        .unwrap()
+        .to_owned();
+    browser
+        .eval(&format!(
+            "document.querySelector('#runs tr[data-task={third:?}] button.cancel-run').click(); return true;"
+        ))
+        .await;
+    let status = within(60, "the outside `mobileuse run` ends", outside.child.wait())
+        .await
+        .unwrap();
+    assert!(!status.success(), "a cancelled run exits non-zero");
+    let record = within(30, "the outside run's record", async {
+        loop {
+            if let Ok(r) = Record::find(runs.path(), &third) {
+                if let Some(result) = r.result() {
+                    return result.clone();
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    })
+    .await;
+    assert_eq!(
+        record.outcome,
+        mobileuse_protocol::TaskOutcome::Cancelled,
+        "{record:?}"
     );
 
     // Knowledge search from the page, through the explorer's retrieval.

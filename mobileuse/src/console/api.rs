@@ -9,7 +9,7 @@
 //! | `GET /api/tasks` | the tasks this console started, newest first |
 //! | `POST /api/tasks` | start a task (JSON: instruction, device, theta, switches, max_steps) |
 //! | `GET /api/tasks/{task_id}/events` | the task's steps, reflections, progress, outcomes, model calls and result (SSE) |
-//! | `POST /api/tasks/{task_id}/cancel` | ask its operator to cancel it |
+//! | `POST /api/tasks/{task_id}/cancel` | ask its operator to cancel it (every operator, for a task started elsewhere) |
 //! | `GET /api/runs` | the recorder's run records, newest first |
 //! | `GET /runs/{task_id}/report` | a run's HTML report (`mobileuse report`) |
 //! | `GET /api/knowledge?q=..&app=..&limit=..` | knowledge retrieval (`knowledge/query`) |
@@ -291,13 +291,19 @@ async fn events(State(console): Shared, Path(text): Path<String>) -> ApiResult<R
     Ok(task.events(console.shutdown.clone()).into_response())
 }
 
+/// Cancels a task: through the operator that accepted it when this console started it, else
+/// (a task `mobileuse run` or another console started) by asking every operator.
 async fn cancel(State(console): Shared, Path(text): Path<String>) -> ApiResult<Json<Value>> {
-    let task = started_here(&console, &text)?;
-    let cancelling = crate::run::cancel(&console.bus, &task.operator, &task.task_id)
-        .await
-        .map_err(|e| ApiError::bus(&e))?;
+    let task_id = task_id(&text)?;
+    let cancelling = match console.tasks.get(&task_id) {
+        Some(task) => crate::run::cancel(&console.bus, &task.operator, &task.task_id).await,
+        None => crate::run::cancel_anywhere(&console.bus, &task_id)
+            .await
+            .map(|answers| answers.iter().any(|(_, cancelling)| *cancelling)),
+    }
+    .map_err(|e| ApiError::bus(&e))?;
     Ok(Json(
-        json!({ "task_id": task.task_id, "cancelling": cancelling }),
+        json!({ "task_id": task_id, "cancelling": cancelling }),
     ))
 }
 
@@ -327,6 +333,7 @@ async fn runs(State(console): Shared) -> ApiResult<Json<Value>> {
             json!({
                 "task_id": r.name,
                 "outcome": outcome_name(r.result()),
+                "finished": r.result().is_some(),
                 "steps": r.steps().len(),
                 "instruction": r.request.as_ref().map(|q| q.instruction.clone()),
                 "device": r.request.as_ref().map(|q| q.device.to_string()),

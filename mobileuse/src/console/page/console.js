@@ -253,10 +253,27 @@ async function loadRuns() {
   }
   body.replaceChildren(...runs.map((run) => el("tr", { "data-task": run.task_id },
     el("td", {}, el("code", {}, run.task_id)),
-    el("td", { class: "outcome" }, run.outcome),
+    el("td", { class: "outcome" }, run.outcome, run.finished ? null : cancelRunButton(run.task_id)),
     el("td", {}, run.steps),
     el("td", {}, run.instruction || ""),
     el("td", {}, el("a", { class: "report-link", href: withToken("/runs/" + encodeURIComponent(run.task_id) + "/report") }, "report")))));
+}
+
+/** A running task in the history, wherever it was started: a button that stops it. */
+function cancelRunButton(taskId) {
+  const button = el("button", { type: "button", class: "cancel-run" }, "cancel");
+  button.onclick = async () => {
+    button.disabled = true;
+    try {
+      const reply = await api("/api/tasks/" + encodeURIComponent(taskId) + "/cancel", { method: "POST" });
+      button.replaceWith(reply.cancelling ? " (cancelling)" : " (no longer running)");
+      setTimeout(loadRuns, 2000);
+    } catch (error) {
+      button.disabled = false;
+      button.title = "cannot cancel: " + error.message;
+    }
+  };
+  return button;
 }
 
 // ---- knowledge ---------------------------------------------------------------------
