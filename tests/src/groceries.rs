@@ -2,7 +2,7 @@
 //! that do it on the simulated phone, `mobileuse run` for it, and its notes on the phone.
 
 use mobileuse_protocol::{Action, Point, TerminateStatus};
-use mobileuse_test_support::ScriptEntry;
+use mobileuse_test_support::{Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
 
 use crate::script::reply;
@@ -122,8 +122,26 @@ pub fn note_steps_in(family: mobileuse_model::ModelFamily) -> Vec<ScriptEntry> {
         .collect()
 }
 
+/// A scripted model playing the Groceries steps for the operator, each reply after
+/// `latency_ms`: slow enough for a test to do something while the task runs.
+pub async fn slow_groceries_model(latency_ms: u64) -> ScriptedModel {
+    let steps = note_steps()
+        .into_iter()
+        .map(|s| s.latency(latency_ms))
+        .collect();
+    ScriptedModel::start(Script::for_role("operator", steps))
+        .await
+        .expect("scripted model")
+}
+
 /// `mobileuse run` of the Groceries task on `serial`, through `router`.
 pub fn run_task(router: &Router, serial: &str) -> Proc {
+    run_instruction(router, serial, INSTRUCTION, 20)
+}
+
+/// `mobileuse run` of `instruction` on `serial`, through `router`, at most `max_steps` steps.
+pub fn run_instruction(router: &Router, serial: &str, instruction: &str, max_steps: u32) -> Proc {
+    let max_steps = max_steps.to_string();
     Proc::spawn(
         "mobileuse",
         &[
@@ -133,8 +151,8 @@ pub fn run_task(router: &Router, serial: &str) -> Proc {
             "--device",
             serial,
             "--max-steps",
-            "20",
-            INSTRUCTION,
+            &max_steps,
+            instruction,
         ],
     )
 }

@@ -5,10 +5,9 @@
 
 use std::time::Duration;
 
-use mobileuse_e2e::groceries::{note_steps, run_task};
+use mobileuse_e2e::groceries::{run_task, slow_groceries_model};
 use mobileuse_e2e::{finish, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
 use mobileuse_protocol::{Role, TaskEvent, TaskEventKind, TaskId, TaskOutcome};
-use mobileuse_test_support::{Script, ScriptedModel};
 
 /// `mobileuse cancel ID` against `router`: its exit code and what it printed.
 async fn cancel(router: &Router, id: &str) -> (Option<i32>, String) {
@@ -22,10 +21,7 @@ async fn a_running_task_is_cancelled_by_its_id_alone() {
     let router = Router::start().await;
     let rig = PhoneRig::start(&router).await;
     // Slow replies: the task is still running when it is cancelled.
-    let steps = note_steps().into_iter().map(|s| s.latency(400)).collect();
-    let model = ScriptedModel::start(Script::for_role("operator", steps))
-        .await
-        .unwrap();
+    let model = slow_groceries_model(400).await;
     let journal = TempDir::new("journal");
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;

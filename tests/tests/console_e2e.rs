@@ -10,7 +10,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use mobileuse_e2e::groceries::{groceries_notes, note_steps, INSTRUCTION};
+use mobileuse_e2e::groceries::{groceries_notes, note_steps, run_instruction, INSTRUCTION};
 use mobileuse_e2e::script::reply;
 use mobileuse_e2e::webdriver::{missing_browser, Browser};
 use mobileuse_e2e::{console_url, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
@@ -321,17 +321,7 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
             .await,
         steps_then
     );
-    let record = within(30, "the cancelled run's record", async {
-        loop {
-            if let Ok(r) = Record::find(runs.path(), &second) {
-                if let Some(result) = r.result() {
-                    return result.clone();
-                }
-            }
-            tokio::time::sleep(Duration::from_millis(200)).await;
-        }
-    })
-    .await;
+    let record = finished_result(runs.path(), &second).await;
     assert_eq!(
         record.outcome,
         mobileuse_protocol::TaskOutcome::Cancelled,
@@ -345,19 +335,7 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
 
     // A third task, started outside the console (`mobileuse run`): the history lists it
     // running, with a cancel button that stops it.
-    let mut outside = Proc::spawn(
-        "mobileuse",
-        &[
-            "--connect",
-            &router.endpoint,
-            "run",
-            "--device",
-            serial,
-            "--max-steps",
-            "30",
-            "Wait for the app to load",
-        ],
-    );
+    let mut outside = run_instruction(&router, serial, "Wait for the app to load", 30);
     let third = browser
         .wait_for(
             60,
@@ -383,17 +361,7 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
         .await
         .unwrap();
     assert!(!status.success(), "a cancelled run exits non-zero");
-    let record = within(30, "the outside run's record", async {
-        loop {
-            if let Ok(r) = Record::find(runs.path(), &third) {
-                if let Some(result) = r.result() {
-                    return result.clone();
-                }
-            }
-            tokio::time::sleep(Duration::from_millis(200)).await;
-        }
-    })
-    .await;
+    let record = finished_result(runs.path(), &third).await;
     assert_eq!(
         record.outcome,
         mobileuse_protocol::TaskOutcome::Cancelled,
@@ -412,6 +380,21 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
         )
         .await;
     assert!(found[0].as_str().unwrap().contains(NOTES_TIP), "{found}");
+}
+
+/// The result in the record of `task` under `runs`, once the recorder has written it.
+async fn finished_result(runs: &Path, task: &str) -> mobileuse_protocol::TaskResult {
+    within(30, "the run's result in its record", async {
+        loop {
+            if let Ok(r) = Record::find(runs, task) {
+                if let Some(result) = r.result() {
+                    return result.clone();
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    })
+    .await
 }
 
 const NOTES_TIP: &str = "In Notes, the + button at the bottom right makes a new note";

@@ -6,14 +6,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use mobileuse_e2e::groceries::{groceries_notes, note_steps, run_task, INSTRUCTION};
+use mobileuse_e2e::groceries::{groceries_notes, run_task, slow_groceries_model, INSTRUCTION};
 use mobileuse_e2e::webdriver::{missing_browser, Browser};
 use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router, TempDir};
 use mobileuse_protocol::{
     Action, ReflectionLevel, Role, RunItem, StepExecution, TaskEvent, TaskEventKind, TaskOutcome,
 };
 use mobileuse_recorder::record::Record;
-use mobileuse_test_support::{Script, ScriptedModel};
 
 fn recorder(router: &Router, runs: &Path) -> Proc {
     let runs = runs.to_str().expect("utf-8 path");
@@ -63,10 +62,7 @@ async fn a_recorder_killed_mid_run_still_leaves_a_whole_record_a_report_and_a_re
     let router = Router::start().await;
     let rig = PhoneRig::start(&router).await;
     // Each reply takes a while, so the run is still going when the recorder dies.
-    let steps = note_steps().into_iter().map(|s| s.latency(300)).collect();
-    let model = ScriptedModel::start(Script::for_role("operator", steps))
-        .await
-        .unwrap();
+    let model = slow_groceries_model(300).await;
     let runs = TempDir::new("runs");
     let journal = TempDir::new("journal");
     let mut first = recorder(&router, runs.path());
