@@ -34,10 +34,7 @@ pub struct ModelArgs {
 pub struct FamilyFlag(pub Option<FamilyChoice>);
 
 fn parse_family(s: &str) -> Result<FamilyFlag, String> {
-    if s.trim().is_empty() {
-        return Ok(FamilyFlag(None));
-    }
-    s.parse().map(|f| FamilyFlag(Some(f)))
+    unless_empty(s).map(FamilyFlag)
 }
 
 /// `--model-image` as given; empty means not given, as for [`FamilyFlag`].
@@ -45,10 +42,15 @@ fn parse_family(s: &str) -> Result<FamilyFlag, String> {
 pub struct ImageFlag(pub Option<ImageEncoding>);
 
 fn parse_image(s: &str) -> Result<ImageFlag, String> {
+    unless_empty(s).map(ImageFlag)
+}
+
+/// A flag's value parsed, or `None` when it is empty (an empty variable from compose).
+fn unless_empty<T: std::str::FromStr<Err = String>>(s: &str) -> Result<Option<T>, String> {
     if s.trim().is_empty() {
-        return Ok(ImageFlag(None));
+        return Ok(None);
     }
-    s.parse().map(|e| ImageFlag(Some(e)))
+    s.parse().map(Some)
 }
 
 /// A flag's value unless it is empty.

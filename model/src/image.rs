@@ -74,6 +74,18 @@ impl<'de> Deserialize<'de> for ImageEncoding {
     }
 }
 
+/// A frame the bridge holds, in the form `request` asks; the error says which frame and why.
+pub async fn fetch_frame(
+    device: &Device,
+    frame_id: &FrameId,
+    request: FrameRequest,
+) -> Result<Frame, String> {
+    device
+        .frame(frame_id, request)
+        .await
+        .map_err(|e| format!("cannot fetch frame {frame_id} from its device bridge: {e}"))
+}
+
 impl ImageEncoding {
     /// `image` as this encoding wants it (the same data when it already is).
     pub fn encode(self, image: &ImageData) -> Result<ImageData, ModelError> {
@@ -131,10 +143,7 @@ impl ImageEncoding {
         frame_id: &FrameId,
         size: Option<Size>,
     ) -> Result<ImageData, String> {
-        let served = device
-            .frame(frame_id, self.model_form(size))
-            .await
-            .map_err(|e| format!("cannot fetch frame {frame_id} from its device bridge: {e}"))?;
+        let served = fetch_frame(device, frame_id, self.model_form(size)).await?;
         self.image_of(served).map_err(|e| e.to_string())
     }
 

@@ -6,6 +6,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use mobileuse_model::image::fetch_frame;
 use mobileuse_model::{model_call, ChatMessage, ImageData, ImageEncoding, ModelClient, PromptRole};
 use mobileuse_perception::encode::{self, Decoded};
 use mobileuse_perception::{
@@ -178,18 +179,9 @@ impl Reflector {
 
     /// One frame from the bridge that holds it, in the form asked.
     async fn frame(&self, frame: &FrameRef, request: FrameRequest) -> Result<Frame, ServiceError> {
-        self.bridge(frame)
-            .frame(&frame.frame_id, request)
+        fetch_frame(&self.bridge(frame), &frame.frame_id, request)
             .await
-            .map_err(|e| {
-                ServiceError::new(
-                    ErrorCode::Unavailable,
-                    format!(
-                        "cannot fetch frame {} from its device bridge: {e}",
-                        frame.frame_id
-                    ),
-                )
-            })
+            .map_err(|e| ServiceError::new(ErrorCode::Unavailable, e))
     }
 
     /// The frames as the model is sent them (asked in its encoding: the bridge encodes each
