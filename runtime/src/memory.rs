@@ -9,7 +9,7 @@
 //! heap of its own (up to eight per core), and a block freed in one heap is not reused by a
 //! thread of another: every tokio worker faulted in its own copies of the same frames, still
 //! about half of simphone's CPU. One heap for the process took simphone's CPU at 50 phones
-//! from 16.6 to 4.4 s and the stack from 76-78% to 88% of the ideal.
+//! from 16.6 to 4.4-6.7 s and the stack from 76-78% to 85-88% of the ideal (BENCH.md, "Scale").
 
 #![allow(unsafe_code)]
 
@@ -24,8 +24,10 @@ const ARENA_MAX: i32 = 1;
 
 /// Keeps freed frame-sized buffers in the process for reuse instead of returning them to the
 /// kernel at once, by any thread (glibc on Linux; elsewhere the allocator is left as it is).
-/// Call once, first thing in `main`, before any other thread starts. Costs resident memory: a process keeps what its busiest moment freed, up
-/// to [`TRIM_THRESHOLD`] per heap.
+/// Call once, first thing in `main`, before any other thread starts. Costs resident memory:
+/// a process keeps what its busiest moment freed, up to [`TRIM_THRESHOLD`]. Threads then share
+/// the heap's lock, which costs less than the faults here: the whole-step bench was unchanged
+/// (67 ms outside the model per step, 71 before).
 pub fn keep_freed_buffers() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only changes three of the allocator's tunables (glibc takes its own
