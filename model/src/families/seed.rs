@@ -211,11 +211,17 @@ fn parameters(body: &str) -> Map<String, Value> {
     out
 }
 
-/// A parameter's text: JSON when it is a number, list, object or boolean, else the text.
+/// A parameter's text: JSON when it is a number, list, object or boolean written as JSON
+/// writes it, else the text as it stands (`0E0` or `007` typed into a field stay that text;
+/// the readers of numbers and points take numbers in text too).
 fn scalar(value: &str) -> Value {
     let trimmed = value.trim();
     match serde_json::from_str::<Value>(trimmed) {
-        Ok(v @ (Value::Number(_) | Value::Array(_) | Value::Object(_) | Value::Bool(_))) => v,
+        Ok(v @ (Value::Number(_) | Value::Array(_) | Value::Object(_) | Value::Bool(_)))
+            if serde_json::to_string(&v).is_ok_and(|written| written == trimmed) =>
+        {
+            v
+        }
         _ => Value::String(trimmed.to_string()),
     }
 }
@@ -291,6 +297,23 @@ mod tests {
         );
         assert_eq!(parsed.thought, "The Save button is at the top.");
         assert_eq!(&text[parsed.name_span.unwrap()], "click");
+    }
+
+    /// Found by the round-trip property test: `0E0` was read as the number 0 and typed as
+    /// `0.0`. A parameter's text stays as written unless it is JSON as JSON writes it.
+    #[test]
+    fn typed_text_that_looks_like_json_stays_as_written() {
+        for typed in ["0E0", "007", "1.50", "-0", "5", "true", "[1, 2]", "null"] {
+            let text = format!("<seed:tool_call><function=type><parameter=content>{typed}</parameter></function></seed:tool_call>");
+            let parsed = parse(&text, &contract()).unwrap();
+            assert_eq!(
+                parsed.action_in_model_space,
+                ModelAction::Type {
+                    text: typed.into()
+                },
+                "{typed}"
+            );
+        }
     }
 
     #[test]
