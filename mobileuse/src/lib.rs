@@ -27,6 +27,7 @@ pub mod devices;
 pub mod doctor;
 pub mod eval;
 pub mod explore;
+pub mod follow;
 pub mod knowledge;
 pub mod models;
 pub mod monitor;
@@ -83,6 +84,8 @@ pub enum Command {
     Console(console::ConsoleArgs),
     /// Run a task: submit it to an operator and follow its steps until it ends.
     Run(run::RunArgs),
+    /// Watch a task someone else started, from now on, until it ends.
+    Follow(follow::FollowArgs),
     /// Stop a running task, whichever operator runs it.
     Cancel(cancel::CancelArgs),
     /// Run a task suite on simulated phones and judge each end state (`--ablation`: the
@@ -175,6 +178,14 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => return run::run(&common, args, wait, shutdown).await,
         Command::Eval(args) => return eval::run(&common, args, shutdown).await,
         Command::Router(args) => up::router(&common, args, shutdown).await?,
+        Command::Follow(args) => {
+            let Some(bus) = open(&common, wait, &shutdown).await? else {
+                return Ok(interrupted());
+            };
+            let code = follow::run(&bus, args, &shutdown).await;
+            bus.close().await;
+            return code;
+        }
         Command::Cancel(args) => {
             let Some(bus) = open(&common, wait, &shutdown).await? else {
                 return Ok(interrupted());

@@ -250,6 +250,12 @@ impl Keys {
         )
     }
 
+    /// `{root}/svc/operator/*/status` — every operator instance's status queryable (`mobileuse
+    /// follow`, finding which operator runs a task another client submitted).
+    pub fn all_operator_statuses(&self) -> String {
+        format!("{}/svc/{}/*/status", self.root, Role::Operator.as_str())
+    }
+
     /// `{root}/svc/operator/*/cancel` — every operator instance's cancel queryable (`mobileuse
     /// cancel`, which does not know which operator runs the task).
     pub fn all_operator_cancels(&self) -> String {
@@ -461,6 +467,7 @@ mod tests {
         assert_eq!(k.operator_status(&inst), "lab/svc/operator/op-1/status");
         assert_eq!(k.operator_cancel(&inst), "lab/svc/operator/op-1/cancel");
         assert_eq!(k.all_operator_cancels(), "lab/svc/operator/*/cancel");
+        assert_eq!(k.all_operator_statuses(), "lab/svc/operator/*/status");
         for (key, writer) in [
             (k.task_event(&task), Some(Role::Operator)),
             (k.all_task_events(), Some(Role::Operator)),

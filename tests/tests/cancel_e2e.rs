@@ -1,7 +1,8 @@
-//! `mobileuse cancel TASK_ID` through the real stack: the Groceries task on the simulated
-//! phone (router, bridge, operator, `mobileuse run`), cancelled mid-run by id alone; the run
-//! ends cancelled and no step starts after it. Cancelling it again, or a task no operator
-//! knows, fails with advice.
+//! `mobileuse follow TASK_ID` and `mobileuse cancel TASK_ID` through the real stack: the
+//! Groceries task on the simulated phone (router, bridge, operator, `mobileuse run`), followed
+//! from a second terminal by id alone, then cancelled by id alone; both the run and the
+//! follower end cancelled and no step starts after it. Cancelling it again, or following or
+//! cancelling a task no operator knows, fails with advice.
 
 use std::time::Duration;
 
@@ -17,11 +18,11 @@ async fn cancel(router: &Router, id: &str) -> (Option<i32>, String) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
-async fn a_running_task_is_cancelled_by_its_id_alone() {
+async fn a_running_task_is_followed_and_cancelled_by_its_id_alone() {
     let router = Router::start().await;
     let rig = PhoneRig::start(&router).await;
     // Slow replies: the task is still running when it is cancelled.
-    let model = slow_groceries_model(400).await;
+    let model = slow_groceries_model(700).await;
     let journal = TempDir::new("journal");
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;
@@ -43,6 +44,30 @@ async fn a_running_task_is_cancelled_by_its_id_alone() {
     })
     .await;
 
+    // A second terminal follows it by id: it finds the operator and shows the next steps.
+    let mut follower = Proc::spawn(
+        "mobileuse",
+        &["--connect", &router.endpoint, "follow", task_id.as_str()],
+    );
+    within(60, "the follower shows a step", async {
+        loop {
+            let line = follower.lines.recv().await.expect("the follower's output");
+            if line.contains("step   2") || line.contains("step   3") {
+                return;
+            }
+        }
+    })
+    .await;
+
+    // The last step begun before the cancel; one more may begin while it is on its way.
+    let mut begun = 1;
+    while let Ok(Some((_, Ok(event)))) =
+        tokio::time::timeout(Duration::from_millis(10), events.recv()).await
+    {
+        if let TaskEventKind::StepStarted { step } = event.body.event {
+            begun = begun.max(step);
+        }
+    }
     let (code, said) = cancel(&router, task_id.as_str()).await;
     assert_eq!(code, Some(0), "{said}");
     assert!(
@@ -62,7 +87,12 @@ async fn a_running_task_is_cancelled_by_its_id_alone() {
             }
             match event.event {
                 TaskEventKind::Finished { result } => return (result.outcome, result.reason),
-                TaskEventKind::StepStarted { step } => assert!(step <= 3, "step {step} began"),
+                TaskEventKind::StepStarted { step } => {
+                    assert!(
+                        step <= begun + 1,
+                        "step {step} began after the cancel (at {begun})"
+                    )
+                }
                 _ => {}
             }
         }
@@ -81,6 +111,10 @@ async fn a_running_task_is_cancelled_by_its_id_alone() {
         );
     }
 
+    let (code, lines) = finish(&mut follower, 30).await;
+    assert_eq!(code, Some(1), "the follower ends with the task: {lines:?}");
+    assert!(lines.iter().any(|l| l.contains("cancelled")), "{lines:?}");
+
     // Again: nobody runs it now.
     let (code, said) = cancel(&router, task_id.as_str()).await;
     assert_eq!(code, Some(1), "{said}");
@@ -91,6 +125,18 @@ async fn a_running_task_is_cancelled_by_its_id_alone() {
     let (code, said) = cancel(&router, "never-submitted").await;
     assert_eq!(code, Some(1), "{said}");
     assert!(said.contains("(asked 1)"), "{said}");
+    let mut unknown = Proc::spawn(
+        "mobileuse",
+        &["--connect", &router.endpoint, "follow", "never-submitted"],
+    );
+    let (code, lines) = finish(&mut unknown, 30).await;
+    assert_eq!(code, Some(1), "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("no operator knows task never-submitted")),
+        "{lines:?}"
+    );
     // Not a task id at all: refused before the bus.
     let (code, said) = cancel(&router, "a/b").await;
     assert_eq!(code, Some(2), "{said}");

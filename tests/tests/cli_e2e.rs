@@ -33,6 +33,7 @@ async fn commands_without_a_router_give_up_within_the_wait() {
         vec!["monitor"],
         vec!["run", "Open the clock"],
         vec!["cancel", "t-1"],
+        vec!["follow", "t-1"],
         vec!["explore", "--device", "emulator-5554", "--app", "Clock"],
         vec!["knowledge", "search", "--bus", "alarm"],
     ];

@@ -3,7 +3,7 @@
 //! model). The Groceries task started from the page's form shows its steps while it runs,
 //! then success and the note on the phone; its report opens from the run history with its
 //! step cards; a second task is cancelled from the page and stops, and a third, started by
-//! `mobileuse run`, from its row in the run history. The form's bad input gets
+//! `mobileuse run`, is followed live and cancelled from its row in the run history. The form's bad input gets
 //! the console's own error; knowledge search finds a stored tip. A PNG of the page is written (`docs/console.png` with
 //! `MOBILEUSE_UPDATE_DOCS=1`).
 
@@ -334,7 +334,8 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
     );
 
     // A third task, started outside the console (`mobileuse run`): the history lists it
-    // running, with a cancel button that stops it.
+    // running, with a follow button that shows its next steps live and a cancel button that
+    // stops it.
     let mut outside = run_instruction(&router, serial, "Wait for the app to load", 30);
     let third = browser
         .wait_for(
@@ -354,8 +355,31 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
         .to_owned();
     browser
         .eval(&format!(
+            "document.querySelector('#runs tr[data-task={third:?}] button.follow-run').click(); return true;"
+        ))
+        .await;
+    browser
+        .wait_for(
+            60,
+            "the outside task followed live: its id shown and a new step",
+            &format!(
+                "return document.getElementById('task-id').textContent === {third:?}
+                    && document.getElementById('task-status').textContent === 'running'
+                    && document.querySelectorAll('#steps .step').length > 0;"
+            ),
+        )
+        .await;
+    browser
+        .eval(&format!(
             "document.querySelector('#runs tr[data-task={third:?}] button.cancel-run').click(); return true;"
         ))
+        .await;
+    browser
+        .wait_for(
+            30,
+            "the followed task cancelled in the page",
+            "return document.getElementById('task-status').textContent === 'cancelled';",
+        )
         .await;
     let status = within(60, "the outside `mobileuse run` ends", outside.child.wait())
         .await

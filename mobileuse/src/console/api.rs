@@ -9,6 +9,7 @@
 //! | `GET /api/tasks` | the tasks this console started, newest first |
 //! | `POST /api/tasks` | start a task (JSON: instruction, device, theta, switches, max_steps) |
 //! | `GET /api/tasks/{task_id}/events` | the task's steps, reflections, progress, outcomes, model calls and result (SSE) |
+//! | `POST /api/tasks/{task_id}/follow` | follow a task started elsewhere (its summary); then `events` as for the console's own |
 //! | `POST /api/tasks/{task_id}/cancel` | ask its operator to cancel it (every operator, for a task started elsewhere) |
 //! | `GET /api/runs` | the recorder's run records, newest first |
 //! | `GET /runs/{task_id}/report` | a run's HTML report (`mobileuse report`) |
@@ -34,6 +35,7 @@ use serde_json::{json, Value};
 
 use super::live::{LiveTask, Page};
 use super::{access, page, Console};
+use crate::run::Submitted;
 use crate::runs::outcome_name;
 
 type Shared = State<Arc<Console>>;
@@ -72,6 +74,7 @@ pub(super) fn router(console: Arc<Console>) -> Router {
         .route("/api/tasks", get(tasks).post(start))
         .route("/api/tasks/{task_id}/events", get(events))
         .route("/api/tasks/{task_id}/cancel", post(cancel))
+        .route("/api/tasks/{task_id}/follow", post(follow_task))
         .route("/api/runs", get(runs))
         .route("/runs/{task_id}/report", get(report))
         .route("/api/knowledge", get(knowledge))
@@ -255,6 +258,11 @@ async fn start(State(console): Shared, Json(form): Json<StartForm>) -> ApiResult
         device,
         instruction,
     );
+    Ok(Json(keep_following(&console, task, submitted)))
+}
+
+/// Keeps `task` in the console's list and follows it in the background; its summary.
+fn keep_following(console: &Arc<Console>, task: Arc<LiveTask>, submitted: Submitted) -> Value {
     console.tasks.insert(task.clone());
     let summary = task.summary();
     let follower = console.clone();
@@ -270,7 +278,36 @@ async fn start(State(console): Shared, Json(form): Json<StartForm>) -> ApiResult
         .await;
         task.ended(followed);
     });
-    Ok(Json(summary))
+    summary
+}
+
+/// Follows a task this console did not start (`mobileuse run`, another console, a script)
+/// from now on: its instruction and phone from the recorder's record, its operator found by
+/// asking every operator. A task the console follows already gives its summary.
+async fn follow_task(State(console): Shared, Path(text): Path<String>) -> ApiResult<Json<Value>> {
+    let task_id = task_id(&text)?;
+    if let Some(task) = console.tasks.get(&task_id) {
+        return Ok(Json(task.summary()));
+    }
+    let reader = console.clone();
+    let record = tokio::task::spawn_blocking(move || record(&reader, &text))
+        .await
+        .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))??;
+    let request = record.request.ok_or_else(|| {
+        ApiError::not_found(format!(
+            "the record of task {task_id} does not hold its request yet; try again in a moment"
+        ))
+    })?;
+    let (submitted, _) = crate::run::attach(&console.bus, &task_id)
+        .await
+        .map_err(|e| ApiError::bus(&e))?;
+    let task = LiveTask::new(
+        task_id,
+        submitted.operator.clone(),
+        request.device,
+        request.instruction,
+    );
+    Ok(Json(keep_following(&console, task, submitted)))
 }
 
 fn task_id(text: &str) -> ApiResult<TaskId> {

@@ -106,6 +106,46 @@ pub(crate) async fn submit(bus: &Bus, request: TaskRequest) -> anyhow::Result<Su
     })
 }
 
+/// Subscribes to a task another client submitted, then finds the operator that runs it (every
+/// operator is asked where the task stands; the one that knows it answers). Also how it
+/// stands then: running at a step, or finished already.
+pub(crate) async fn attach(bus: &Bus, task_id: &TaskId) -> anyhow::Result<(Submitted, TaskStatus)> {
+    // Subscribe before asking, so nothing after the answer is missed.
+    let feeds = Feeds::subscribe(bus, task_id).await?;
+    let request = TaskStatusRequest {
+        task_id: task_id.clone(),
+    };
+    let replies = bus
+        .query_all::<TaskStatusRequest, TaskStatusReply>(
+            &bus.keys().all_operator_statuses(),
+            request,
+            STATUS_TIMEOUT,
+        )
+        .await
+        .context("cannot ask the operators about the task")?;
+    let asked = replies.len();
+    let known = replies
+        .into_iter()
+        .filter(|r| r.body.task_id == *task_id && r.body.status != TaskStatus::Unknown)
+        // A running task before a finished one, should a task id ever be known twice.
+        .min_by_key(|r| !matches!(r.body.status, TaskStatus::Running { .. }));
+    let Some(reply) = known else {
+        if asked == 0 {
+            bail!("no operator answered: is the stack up (`mobileuse up`, or `mobileuse doctor` to check)?");
+        }
+        bail!(
+            "no operator knows task {task_id} (asked {asked}): it never started, or its operator's \
+             journal is gone; `mobileuse runs show {task_id}` shows its record"
+        );
+    };
+    let submitted = Submitted {
+        task_id: task_id.clone(),
+        operator: reply.sender.instance,
+        feeds,
+    };
+    Ok((submitted, reply.body.status))
+}
+
 /// How following a task ended.
 pub(crate) enum Followed {
     /// The result, as the operator that runs the task gave it.
@@ -205,13 +245,45 @@ pub(crate) async fn submit_and_follow(
         options: args.options(),
     };
     let submitted = submit(bus, request).await?;
+    eprintln!(
+        "task {} on {device}, run by {}",
+        submitted.task_id, submitted.operator
+    );
+    let timeout = Duration::from_secs(args.timeout_s);
+    follow_in_terminal(bus, submitted, args.json, timeout, shutdown).await
+}
+
+/// `mobileuse follow TASK_ID`: a task another client submitted, shown from now on as `mobileuse
+/// run` shows its own; the exit code says whether it succeeded.
+pub(crate) async fn attach_and_follow(
+    bus: &Bus,
+    task_id: &TaskId,
+    json: bool,
+    timeout: Duration,
+    shutdown: &Shutdown,
+) -> anyhow::Result<ExitCode> {
+    let (submitted, status) = attach(bus, task_id).await?;
+    let stands = match status {
+        TaskStatus::Running { step } => format!("at step {step}"),
+        _ => "finished".to_owned(),
+    };
+    eprintln!("task {task_id}, run by {}, {stands}", submitted.operator);
+    follow_in_terminal(bus, submitted, json, timeout, shutdown).await
+}
+
+/// Follows `submitted` with the terminal's watcher; the exit code says whether it succeeded.
+async fn follow_in_terminal(
+    bus: &Bus,
+    submitted: Submitted,
+    json: bool,
+    timeout: Duration,
+    shutdown: &Shutdown,
+) -> anyhow::Result<ExitCode> {
     let task_id = submitted.task_id.clone();
-    eprintln!("task {task_id} on {device}, run by {}", submitted.operator);
     let mut terminal = Terminal {
-        json: args.json,
+        json,
         knowledge_shown: false,
     };
-    let timeout = Duration::from_secs(args.timeout_s);
     match follow(bus, submitted, &mut terminal, timeout, shutdown).await? {
         Followed::Finished(result) => terminal.finish(&task_id, result),
         Followed::Interrupted => {

@@ -19,7 +19,8 @@ use mobileuse_runtime::Common;
 use crate::sim::{SimPorts, SimStack};
 
 pub(crate) use follow::{
-    cancel, cancel_anywhere, follow, submit, submit_and_follow, Followed, Watcher,
+    attach, attach_and_follow, cancel, cancel_anywhere, follow, submit, submit_and_follow,
+    Followed, Submitted, Watcher,
 };
 pub(crate) use print::{describe, reflection_text};
 

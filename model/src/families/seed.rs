@@ -308,9 +308,7 @@ mod tests {
             let parsed = parse(&text, &contract()).unwrap();
             assert_eq!(
                 parsed.action_in_model_space,
-                ModelAction::Type {
-                    text: typed.into()
-                },
+                ModelAction::Type { text: typed.into() },
                 "{typed}"
             );
         }

@@ -253,10 +253,27 @@ async function loadRuns() {
   }
   body.replaceChildren(...runs.map((run) => el("tr", { "data-task": run.task_id },
     el("td", {}, el("code", {}, run.task_id)),
-    el("td", { class: "outcome" }, run.outcome, run.finished ? null : cancelRunButton(run.task_id)),
+    el("td", { class: "outcome" }, run.outcome, run.finished ? null : followRunButton(run.task_id), run.finished ? null : cancelRunButton(run.task_id)),
     el("td", {}, run.steps),
     el("td", {}, run.instruction || ""),
     el("td", {}, el("a", { class: "report-link", href: withToken("/runs/" + encodeURIComponent(run.task_id) + "/report") }, "report")))));
+}
+
+/** A running task in the history, wherever it was started: a button that shows it live. */
+function followRunButton(taskId) {
+  const button = el("button", { type: "button", class: "follow-run" }, "follow");
+  button.onclick = async () => {
+    button.disabled = true;
+    try {
+      follow(await api("/api/tasks/" + encodeURIComponent(taskId) + "/follow", { method: "POST" }));
+      document.getElementById("task-section").scrollIntoView();
+    } catch (error) {
+      button.title = "cannot follow: " + error.message;
+    } finally {
+      button.disabled = false;
+    }
+  };
+  return button;
 }
 
 /** A running task in the history, wherever it was started: a button that stops it. */
