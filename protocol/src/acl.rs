@@ -372,6 +372,22 @@ mod tests {
         )));
     }
 
+    /// `mobileuse follow` and `mobileuse cancel` (and the console's buttons for a task it did
+    /// not start) ask every operator at once.
+    #[test]
+    fn people_and_the_console_may_ask_every_operator_but_monitors_may_not() {
+        let keys = Keys::default();
+        for key in [keys.all_operator_statuses(), keys.all_operator_cancels()] {
+            assert!(can(IdentityKind::Admin, Access::Query, &key), "{key}");
+            assert!(can(IdentityKind::Console, Access::Query, &key), "{key}");
+            assert!(!can(IdentityKind::Monitor, Access::Query, &key), "{key}");
+            assert!(
+                !can(IdentityKind::DeviceBridge, Access::Query, &key),
+                "{key}"
+            );
+        }
+    }
+
     #[test]
     fn the_console_starts_tasks_but_never_acts() {
         let console = IdentityKind::Console;

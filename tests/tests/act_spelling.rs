@@ -2,7 +2,7 @@
 //! (`[x, y]`, `Home`, UI-TARS and AutoGLM calls), read by the operator's parser, against the
 //! real stack: router, bridge, adb server, simulated phone.
 
-use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_e2e::{finish, PhoneRig, Proc, Router};
 
 /// Runs `mobileuse act` and returns whether it exited 0 and what it printed.
 async fn act(router: &Router, serial: &str, action: &str) -> (bool, String) {
@@ -17,15 +17,10 @@ async fn act(router: &Router, serial: &str, action: &str) -> (bool, String) {
             action,
         ],
     );
-    let status = within(60, "mobileuse act", proc.child.wait())
-        .await
-        .unwrap();
-    let mut out = String::new();
-    while let Ok(line) = proc.lines.try_recv() {
-        out.push_str(&line);
-        out.push('\n');
-    }
-    (status.success(), out)
+    // Every line, once the output is closed (the readers may still be draining the pipes
+    // when the process has exited).
+    let (code, lines) = finish(&mut proc, 60).await;
+    (code == Some(0), lines.join("\n"))
 }
 
 async fn foreground(rig: &PhoneRig) -> String {

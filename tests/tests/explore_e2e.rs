@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use mobileuse_e2e::script::reply;
-use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router};
+use mobileuse_e2e::{finish, spawn_operator, within, PhoneRig, Proc, Router};
 use mobileuse_protocol::{DeviceSerial, ExploreReport, ExploreRequest, Role, TaskId, WorkerPool};
 use mobileuse_test_support::{Exhausted, Script, ScriptEntry, ScriptedModel};
 use serde_json::json;
@@ -350,14 +350,8 @@ async fn knowledge_exit(db: &Path, args: &[&str]) -> (bool, Vec<String>) {
     let mut all = vec!["knowledge", "--db", db.to_str().unwrap()];
     all.extend_from_slice(args);
     let mut proc = Proc::spawn("mobileuse", &all);
-    let status = within(30, "mobileuse knowledge", proc.child.wait())
-        .await
-        .unwrap();
-    let mut lines = Vec::new();
-    while let Ok(line) = proc.lines.try_recv() {
-        lines.push(line);
-    }
-    (status.success(), lines)
+    let (code, lines) = finish(&mut proc, 30).await;
+    (code == Some(0), lines)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use mobileuse_e2e::groceries::{groceries_notes, run_task, slow_groceries_model, INSTRUCTION};
 use mobileuse_e2e::webdriver::{missing_browser, Browser};
-use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router, TempDir};
+use mobileuse_e2e::{finish, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
 use mobileuse_protocol::{
     Action, ReflectionLevel, Role, RunItem, StepExecution, TaskEvent, TaskEventKind, TaskOutcome,
 };
@@ -109,14 +109,8 @@ async fn runs_output(runs: &Path, args: &[&str]) -> String {
 /// What `mobileuse ARGS` printed; it must succeed.
 async fn mobileuse_output(args: &[&str]) -> String {
     let mut p = Proc::spawn("mobileuse", args);
-    let status = within(30, "mobileuse", p.child.wait()).await.unwrap();
-    assert!(status.success(), "mobileuse {args:?}");
-    // The output readers may still be draining the pipes.
-    tokio::time::sleep(Duration::from_millis(200)).await;
-    let mut lines = Vec::new();
-    while let Ok(line) = p.lines.try_recv() {
-        lines.push(line);
-    }
+    let (code, lines) = finish(&mut p, 30).await;
+    assert_eq!(code, Some(0), "mobileuse {args:?}: {lines:?}");
     lines.join("\n")
 }
 

@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use mobileuse_e2e::script::reply;
-use mobileuse_e2e::{within, PhoneRig, Proc, Router};
+use mobileuse_e2e::{finish, within, PhoneRig, Proc, Router};
 use mobileuse_protocol::{
     Message, ReflectionLevel, ReflectionOutcome, ReflectionRecord, Role, StepOutcomeRecord,
     WorkerPool,
@@ -253,12 +253,10 @@ impl Stack {
             instruction,
         ];
         let mut run = Proc::spawn("mobileuse", &args);
-        let success = within(90, "the task", run.child.wait())
-            .await
-            .unwrap()
-            .success();
+        let (code, lines) = finish(&mut run, 90).await;
+        let success = code == Some(0);
         let mut result = serde_json::Value::Null;
-        while let Ok(line) = run.lines.try_recv() {
+        for line in lines {
             if let Ok(event) = serde_json::from_str::<serde_json::Value>(&line) {
                 if event["event"]["event"] == "finished" {
                     result = event["event"]["result"].clone();
