@@ -353,6 +353,14 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
         .as_str()
         .unwrap()
         .to_owned();
+    // Followed once two of its steps are recorded: those come from the record at once, the
+    // next ones live.
+    within(60, "two steps of the outside task recorded", async {
+        while Record::find(runs.path(), &third).map_or(0, |r| r.steps().len()) < 2 {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await;
     browser
         .eval(&format!(
             "document.querySelector('#runs tr[data-task={third:?}] button.follow-run').click(); return true;"
@@ -361,11 +369,12 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
     browser
         .wait_for(
             60,
-            "the outside task followed live: its id shown and a new step",
+            "the outside task followed: its id, its recorded steps from step 0, then a live one",
             &format!(
-                "return document.getElementById('task-id').textContent === {third:?}
+                "const steps = [...document.querySelectorAll('#steps .step')].map(s => s.dataset.step);
+                 return document.getElementById('task-id').textContent === {third:?}
                     && document.getElementById('task-status').textContent === 'running'
-                    && document.querySelectorAll('#steps .step').length > 0;"
+                    && steps[0] === '0' && steps.length >= 3;"
             ),
         )
         .await;

@@ -9,7 +9,7 @@
 //! | `GET /api/tasks` | the tasks this console started, newest first |
 //! | `POST /api/tasks` | start a task (JSON: instruction, device, theta, switches, max_steps) |
 //! | `GET /api/tasks/{task_id}/events` | the task's steps, reflections, progress, outcomes, model calls and result (SSE) |
-//! | `POST /api/tasks/{task_id}/follow` | follow a task started elsewhere (its summary); then `events` as for the console's own |
+//! | `POST /api/tasks/{task_id}/follow` | follow a task started elsewhere (its summary); then `events` as for the console's own, its recorded steps first |
 //! | `POST /api/tasks/{task_id}/cancel` | ask its operator to cancel it (every operator, for a task started elsewhere) |
 //! | `GET /api/runs` | the recorder's run records, newest first |
 //! | `GET /runs/{task_id}/report` | a run's HTML report (`mobileuse report`) |
@@ -258,16 +258,22 @@ async fn start(State(console): Shared, Json(form): Json<StartForm>) -> ApiResult
         device,
         instruction,
     );
-    Ok(Json(keep_following(&console, task, submitted)))
+    Ok(Json(keep_following(&console, task, Page::new, submitted)))
 }
 
-/// Keeps `task` in the console's list and follows it in the background; its summary.
-fn keep_following(console: &Arc<Console>, task: Arc<LiveTask>, submitted: Submitted) -> Value {
+/// Keeps `task` in the console's list and follows it in the background with the watcher
+/// `page` makes of it; its summary.
+fn keep_following(
+    console: &Arc<Console>,
+    task: Arc<LiveTask>,
+    page: impl FnOnce(Arc<LiveTask>) -> Page,
+    submitted: Submitted,
+) -> Value {
     console.tasks.insert(task.clone());
     let summary = task.summary();
+    let mut page = page(task.clone());
     let follower = console.clone();
     tokio::spawn(async move {
-        let mut page = Page(task.clone());
         let followed = crate::run::follow(
             &follower.bus,
             submitted,
@@ -281,33 +287,39 @@ fn keep_following(console: &Arc<Console>, task: Arc<LiveTask>, submitted: Submit
     summary
 }
 
-/// Follows a task this console did not start (`mobileuse run`, another console, a script)
-/// from now on: its instruction and phone from the recorder's record, its operator found by
-/// asking every operator. A task the console follows already gives its summary.
+/// Follows a task this console did not start (`mobileuse run`, another console, a script):
+/// its operator found by asking every operator (subscribed to the task first), then what the
+/// recorder's record holds so far (its instruction, phone and steps), then the live feed.
+/// A task the console follows already gives its summary.
 async fn follow_task(State(console): Shared, Path(text): Path<String>) -> ApiResult<Json<Value>> {
     let task_id = task_id(&text)?;
     if let Some(task) = console.tasks.get(&task_id) {
         return Ok(Json(task.summary()));
     }
+    let (submitted, _) = crate::run::attach(&console.bus, &task_id)
+        .await
+        .map_err(|e| ApiError::bus(&e))?;
     let reader = console.clone();
     let record = tokio::task::spawn_blocking(move || record(&reader, &text))
         .await
         .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))??;
-    let request = record.request.ok_or_else(|| {
-        ApiError::not_found(format!(
+    let Some(request) = record.request.clone() else {
+        return Err(ApiError::not_found(format!(
             "the record of task {task_id} does not hold its request yet; try again in a moment"
-        ))
-    })?;
-    let (submitted, _) = crate::run::attach(&console.bus, &task_id)
-        .await
-        .map_err(|e| ApiError::bus(&e))?;
+        )));
+    };
     let task = LiveTask::new(
         task_id,
         submitted.operator.clone(),
         request.device,
         request.instruction,
     );
-    Ok(Json(keep_following(&console, task, submitted)))
+    let page = |task| {
+        let mut page = Page::new(task);
+        page.replay(record.items());
+        page
+    };
+    Ok(Json(keep_following(&console, task, page, submitted)))
 }
 
 fn task_id(text: &str) -> ApiResult<TaskId> {
