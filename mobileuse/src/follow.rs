@@ -1,13 +1,16 @@
 //! `mobileuse follow TASK_ID`: watch a task someone else started (another terminal, the web
-//! console, a script) from now on, as `mobileuse run` shows its own; exit 0 when it succeeds.
-//! The operator running it is found by asking every operator (`svc/operator/*/status`), and
-//! only its records are shown and its answer taken as the result.
+//! console, a script) as `mobileuse run` shows its own: its steps so far from its run record
+//! (`--runs-dir`, as for `mobileuse runs`), then the live ones; exit 0 when it succeeds. The
+//! operator running it is found by asking every operator (`svc/operator/*/status`), and only
+//! its records are shown and its answer taken as the result.
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use mobileuse_protocol::{Bus, TaskId};
 use mobileuse_runtime::shutdown::Shutdown;
+
+use crate::runs::RunsDir;
 
 #[derive(Debug, clap::Args)]
 pub struct FollowArgs {
@@ -20,9 +23,15 @@ pub struct FollowArgs {
     /// Print each record as one JSON object per line.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub dir: RunsDir,
 }
 
 pub async fn run(bus: &Bus, args: FollowArgs, shutdown: &Shutdown) -> anyhow::Result<ExitCode> {
     let timeout = Duration::from_secs(args.timeout_s);
-    crate::run::attach_and_follow(bus, &args.task_id, args.json, timeout, shutdown).await
+    let recorded = || {
+        let record = args.dir.find(args.task_id.as_str()).ok()?;
+        Some(record.items().cloned().collect())
+    };
+    crate::run::attach_and_follow(bus, &args.task_id, recorded, args.json, timeout, shutdown).await
 }

@@ -178,7 +178,8 @@ pub async fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => return run::run(&common, args, wait, shutdown).await,
         Command::Eval(args) => return eval::run(&common, args, shutdown).await,
         Command::Router(args) => up::router(&common, args, shutdown).await?,
-        Command::Follow(args) => {
+        Command::Follow(mut args) => {
+            args.dir.resolve(&common)?;
             let Some(bus) = open(&common, wait, &shutdown).await? else {
                 return Ok(interrupted());
             };

@@ -166,6 +166,21 @@ pub fn spawn_operator_as(
     Proc::spawn("mobileuse-operator", &args)
 }
 
+/// A recorder process connected to `router`, writing run records under `runs`.
+pub fn spawn_recorder(router: &Router, runs: &std::path::Path) -> Proc {
+    Proc::spawn(
+        "mobileuse-recorder",
+        &[
+            "--connect",
+            &router.endpoint,
+            "--instance",
+            "recorder-e2e",
+            "--runs-dir",
+            runs.to_str().expect("utf-8 runs path"),
+        ],
+    )
+}
+
 /// A child process that is killed when dropped, with its output collected line by line.
 pub struct Proc {
     pub name: String,

@@ -7,7 +7,9 @@
 use std::time::Duration;
 
 use mobileuse_e2e::groceries::{run_task, slow_groceries_model};
-use mobileuse_e2e::{finish, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
+use mobileuse_e2e::{
+    finish, spawn_operator, spawn_recorder, within, PhoneRig, Proc, Router, TempDir,
+};
 use mobileuse_protocol::{Role, TaskEvent, TaskEventKind, TaskId, TaskOutcome};
 
 /// `mobileuse cancel ID` against `router`: its exit code and what it printed.
@@ -24,6 +26,9 @@ async fn a_running_task_is_followed_and_cancelled_by_its_id_alone() {
     // Slow replies: the task is still running when it is cancelled.
     let model = slow_groceries_model(700).await;
     let journal = TempDir::new("journal");
+    let runs = TempDir::new("runs");
+    let _recorder = spawn_recorder(&router, runs.path());
+    router.wait_for_role(Role::Recorder).await;
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;
     let watcher = router.client(Role::Cli, "watcher").await;
@@ -44,20 +49,45 @@ async fn a_running_task_is_followed_and_cancelled_by_its_id_alone() {
     })
     .await;
 
-    // A second terminal follows it by id: it finds the operator and shows the next steps.
+    // A second terminal follows it by id: it finds the operator, shows the steps so far from
+    // the run record (step 0 was over before it started), then the next ones live.
     let mut follower = Proc::spawn(
         "mobileuse",
-        &["--connect", &router.endpoint, "follow", task_id.as_str()],
+        &[
+            "--connect",
+            &router.endpoint,
+            "follow",
+            "--runs-dir",
+            runs.path().to_str().unwrap(),
+            task_id.as_str(),
+        ],
     );
-    within(60, "the follower shows a step", async {
+    let mut shown = Vec::new();
+    within(60, "the follower shows step 0, then a later step", async {
         loop {
             let line = follower.lines.recv().await.expect("the follower's output");
-            if line.contains("step   2") || line.contains("step   3") {
+            // `step   N  ACTION ...`, one line a step.
+            if let Some(n) = line
+                .trim_start()
+                .strip_prefix("step ")
+                .and_then(|rest| rest.split_whitespace().next()?.parse::<u32>().ok())
+            {
+                shown.push(n);
+            }
+            if shown.iter().any(|n| *n >= 3) {
                 return;
             }
         }
     })
     .await;
+    assert_eq!(
+        shown.first(),
+        Some(&0),
+        "the recorded steps first: {shown:?}"
+    );
+    let mut once = shown.clone();
+    once.dedup();
+    assert_eq!(once, shown, "each step shown once: {shown:?}");
 
     // The last step begun before the cancel; one more may begin while it is on its way.
     let mut begun = 1;

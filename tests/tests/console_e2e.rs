@@ -13,7 +13,9 @@ use std::time::Duration;
 use mobileuse_e2e::groceries::{groceries_notes, note_steps, run_instruction, INSTRUCTION};
 use mobileuse_e2e::script::reply;
 use mobileuse_e2e::webdriver::{missing_browser, Browser};
-use mobileuse_e2e::{console_url, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
+use mobileuse_e2e::{
+    console_url, spawn_operator, spawn_recorder, within, PhoneRig, Proc, Router, TempDir,
+};
 use mobileuse_protocol::Role;
 use mobileuse_recorder::record::Record;
 use mobileuse_test_support::{Script, ScriptedModel};
@@ -83,15 +85,7 @@ async fn the_console_runs_groceries_live_opens_its_report_and_cancels_a_second_t
         .unwrap();
     let runs = TempDir::new("console-runs");
     let journal = TempDir::new("console-journal");
-    let _recorder = Proc::spawn(
-        "mobileuse-recorder",
-        &[
-            "--connect",
-            &router.endpoint,
-            "--runs-dir",
-            runs.path().to_str().unwrap(),
-        ],
-    );
+    let _recorder = spawn_recorder(&router, runs.path());
     router.wait_for_role(Role::Recorder).await;
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;

@@ -8,26 +8,13 @@ use std::time::Duration;
 
 use mobileuse_e2e::groceries::{groceries_notes, run_task, slow_groceries_model, INSTRUCTION};
 use mobileuse_e2e::webdriver::{missing_browser, Browser};
-use mobileuse_e2e::{finish, spawn_operator, within, PhoneRig, Proc, Router, TempDir};
+use mobileuse_e2e::{
+    finish, spawn_operator, spawn_recorder, within, PhoneRig, Proc, Router, TempDir,
+};
 use mobileuse_protocol::{
     Action, ReflectionLevel, Role, RunItem, StepExecution, TaskEvent, TaskEventKind, TaskOutcome,
 };
 use mobileuse_recorder::record::Record;
-
-fn recorder(router: &Router, runs: &Path) -> Proc {
-    let runs = runs.to_str().expect("utf-8 path");
-    Proc::spawn(
-        "mobileuse-recorder",
-        &[
-            "--connect",
-            &router.endpoint,
-            "--instance",
-            "recorder-e2e",
-            "--runs-dir",
-            runs,
-        ],
-    )
-}
 
 /// The one record under `runs`, once it holds the finished task with `steps` step records.
 async fn finished_record(runs: &Path, steps: usize) -> Record {
@@ -65,7 +52,7 @@ async fn a_recorder_killed_mid_run_still_leaves_a_whole_record_a_report_and_a_re
     let model = slow_groceries_model(300).await;
     let runs = TempDir::new("runs");
     let journal = TempDir::new("journal");
-    let mut first = recorder(&router, runs.path());
+    let mut first = spawn_recorder(&router, runs.path());
     router.wait_for_role(Role::Recorder).await;
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;
@@ -83,7 +70,7 @@ async fn a_recorder_killed_mid_run_still_leaves_a_whole_record_a_report_and_a_re
     );
     let _ = within(10, "the recorder dies", first.child.wait()).await;
     step_finished(&events, 5).await;
-    let _second = recorder(&router, runs.path());
+    let _second = spawn_recorder(&router, runs.path());
     let status = within(180, "the task", run.child.wait()).await.unwrap();
     assert!(status.success(), "mobileuse run exits 0 on success");
 

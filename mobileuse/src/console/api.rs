@@ -35,7 +35,7 @@ use serde_json::{json, Value};
 
 use super::live::{LiveTask, Page};
 use super::{access, page, Console};
-use crate::run::Submitted;
+use crate::run::{Once, Submitted};
 use crate::runs::outcome_name;
 
 type Shared = State<Arc<Console>>;
@@ -258,20 +258,21 @@ async fn start(State(console): Shared, Json(form): Json<StartForm>) -> ApiResult
         device,
         instruction,
     );
-    Ok(Json(keep_following(&console, task, Page::new, submitted)))
+    Ok(Json(keep_following(&console, task, |_| {}, submitted)))
 }
 
-/// Keeps `task` in the console's list and follows it in the background with the watcher
-/// `page` makes of it; its summary.
+/// Keeps `task` in the console's list and follows it in the background, after `before` gave
+/// its page what is known already; its summary.
 fn keep_following(
     console: &Arc<Console>,
     task: Arc<LiveTask>,
-    page: impl FnOnce(Arc<LiveTask>) -> Page,
+    before: impl FnOnce(&mut Once<Page>),
     submitted: Submitted,
 ) -> Value {
     console.tasks.insert(task.clone());
     let summary = task.summary();
-    let mut page = page(task.clone());
+    let mut page = Once::new(Page(task.clone()));
+    before(&mut page);
     let follower = console.clone();
     tokio::spawn(async move {
         let followed = crate::run::follow(
@@ -314,12 +315,8 @@ async fn follow_task(State(console): Shared, Path(text): Path<String>) -> ApiRes
         request.device,
         request.instruction,
     );
-    let page = |task| {
-        let mut page = Page::new(task);
-        page.replay(record.items());
-        page
-    };
-    Ok(Json(keep_following(&console, task, page, submitted)))
+    let replay = |page: &mut Once<Page>| page.replay(record.items());
+    Ok(Json(keep_following(&console, task, replay, submitted)))
 }
 
 fn task_id(text: &str) -> ApiResult<TaskId> {

@@ -2,15 +2,15 @@
 //! ([`crate::run::follow`]) and kept as a list of items the page receives as server-sent
 //! events: every item so far when it connects, then each new one as it comes.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::convert::Infallible;
 use std::sync::{Arc, Mutex};
 
 use axum::response::sse::{Event, KeepAlive, Sse};
 use futures::Stream;
 use mobileuse_protocol::{
-    DeviceSerial, InstanceId, ModelCallRecord, ProgressRecord, ReflectionRecord, RunItem,
-    StepOutcomeRecord, StepRecord, TaskEvent, TaskEventKind, TaskId,
+    DeviceSerial, InstanceId, ModelCallRecord, ProgressRecord, ReflectionRecord, StepOutcomeRecord,
+    StepRecord, TaskEvent, TaskId,
 };
 use mobileuse_runtime::shutdown::Shutdown;
 use serde::Serialize;
@@ -180,81 +180,33 @@ fn to_json<T: Serialize>(body: &T) -> Value {
     serde_json::to_value(body).unwrap_or(Value::Null)
 }
 
-/// The console's [`Watcher`]: each record becomes an item of the task, once (a task followed
-/// after it began is first given what its run record holds, and the live feed may bring some
-/// of that again).
-pub(crate) struct Page {
-    task: Arc<LiveTask>,
-    seen: HashSet<String>,
-}
-
-impl Page {
-    pub fn new(task: Arc<LiveTask>) -> Page {
-        Page {
-            task,
-            seen: HashSet::new(),
-        }
-    }
-
-    /// What the run record holds so far, as if heard live, in the order it was recorded; its
-    /// result excepted (that comes from the operator, as for every followed task).
-    pub fn replay<'a>(&mut self, items: impl Iterator<Item = &'a RunItem>) {
-        for item in items {
-            match item {
-                RunItem::Event(e) if matches!(e.event, TaskEventKind::Finished { .. }) => {}
-                RunItem::Event(e) => self.event(e),
-                RunItem::Step(s) => self.step(s),
-                RunItem::Outcome(o) => self.outcome(o),
-                RunItem::Reflection(r) => self.reflection(r),
-                RunItem::Progress(p) => self.progress(p),
-                RunItem::Call(c) => self.call(c),
-            }
-        }
-    }
-
-    /// Whether the item named `key` comes for the first time.
-    fn first_time(&mut self, key: String) -> bool {
-        self.seen.insert(key)
-    }
-}
+/// The console's [`Watcher`]: each record becomes an item of the task (wrapped in
+/// [`crate::run::Once`], so a record the run record and the live feed both bring counts once).
+pub(crate) struct Page(pub Arc<LiveTask>);
 
 impl Watcher for Page {
     fn step(&mut self, step: &StepRecord) {
-        if !self.first_time(format!("step {}", step.step)) {
-            return;
-        }
         let mut body = to_json(step);
         body["action_text"] = Value::String(crate::run::describe(&step.action));
-        self.task.push("step", body);
+        self.0.push("step", body);
     }
 
     fn reflection(&mut self, reflection: &ReflectionRecord) {
         let mut body = to_json(reflection);
-        if !self.first_time(format!("reflection {body}")) {
-            return;
-        }
         body["text"] = Value::String(crate::run::reflection_text(reflection));
-        self.task.push("reflection", body);
+        self.0.push("reflection", body);
     }
 
     fn progress(&mut self, progress: &ProgressRecord) {
-        if self.first_time(format!("progress {}", progress.step)) {
-            self.task.push("progress", to_json(progress));
-        }
+        self.0.push("progress", to_json(progress));
     }
 
     fn event(&mut self, event: &TaskEvent) {
-        let body = to_json(&event.event);
-        if self.first_time(format!("event {body}")) {
-            self.task.push("event", body);
-        }
+        self.0.push("event", to_json(&event.event));
     }
 
     fn outcome(&mut self, outcome: &StepOutcomeRecord) {
-        if !self.first_time(format!("outcome {}", outcome.step)) {
-            return;
-        }
-        self.task.push(
+        self.0.push(
             "outcome",
             json!({ "step": outcome.step, "timings": outcome.timings, "duplicate": outcome.duplicate }),
         );
@@ -262,10 +214,7 @@ impl Watcher for Page {
 
     /// A model call's numbers; its prompt and reply stay in the record and its report.
     fn call(&mut self, call: &ModelCallRecord) {
-        if !self.first_time(format!("call {}", call.seq)) {
-            return;
-        }
-        self.task.push(
+        self.0.push(
             "call",
             json!({
                 "seq": call.seq,

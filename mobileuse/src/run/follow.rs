@@ -8,15 +8,16 @@
 //! follows tasks with the same code and sends them to the page, and cancels them with
 //! [`cancel`] (`svc/operator/{instance}/cancel`).
 
+use std::collections::HashSet;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{bail, Context};
 use mobileuse_protocol::{
     Bus, DeviceSerial, Envelope, InstanceId, ModelCallRecord, ProgressRecord, ReflectionRecord,
-    Role, Sender, StepOutcomeRecord, StepRecord, Subscription, TaskAccepted, TaskCancelReply,
-    TaskCancelRequest, TaskEvent, TaskEventKind, TaskId, TaskRequest, TaskResult, TaskStatus,
-    TaskStatusReply, TaskStatusRequest, WorkerPool,
+    Role, RunItem, Sender, StepOutcomeRecord, StepRecord, Subscription, TaskAccepted,
+    TaskCancelReply, TaskCancelRequest, TaskEvent, TaskEventKind, TaskId, TaskRequest, TaskResult,
+    TaskStatus, TaskStatusReply, TaskStatusRequest, WorkerPool,
 };
 use mobileuse_runtime::shutdown::Shutdown;
 use serde::Serialize;
@@ -68,6 +69,84 @@ pub(crate) trait Watcher: Send {
     fn outcome(&mut self, _outcome: &StepOutcomeRecord) {}
     /// A model call made for the task; the terminal does not show it.
     fn call(&mut self, _call: &ModelCallRecord) {}
+}
+
+/// A [`Watcher`] that passes each record on once. A task followed after it began is first given
+/// what its run record holds ([`Once::replay`]), and the live feed, subscribed before the
+/// record was read, may bring some of that again.
+pub(crate) struct Once<W> {
+    pub inner: W,
+    seen: HashSet<String>,
+}
+
+impl<W: Watcher> Once<W> {
+    pub fn new(inner: W) -> Self {
+        Once {
+            inner,
+            seen: HashSet::new(),
+        }
+    }
+
+    /// A run record's items so far, as if heard live, in the order they were recorded; the
+    /// result excepted (that comes from the operator, as for every followed task).
+    pub fn replay<'a>(&mut self, items: impl Iterator<Item = &'a RunItem>) {
+        for item in items {
+            match item {
+                RunItem::Event(e) if matches!(e.event, TaskEventKind::Finished { .. }) => {}
+                RunItem::Event(e) => self.event(e),
+                RunItem::Step(s) => self.step(s),
+                RunItem::Outcome(o) => self.outcome(o),
+                RunItem::Reflection(r) => self.reflection(r),
+                RunItem::Progress(p) => self.progress(p),
+                RunItem::Call(c) => self.call(c),
+            }
+        }
+    }
+
+    /// Whether the record named `key` comes for the first time.
+    fn first_time(&mut self, key: String) -> bool {
+        self.seen.insert(key)
+    }
+}
+
+impl<W: Watcher> Watcher for Once<W> {
+    fn step(&mut self, step: &StepRecord) {
+        if self.first_time(format!("step {}", step.step)) {
+            self.inner.step(step);
+        }
+    }
+
+    fn reflection(&mut self, reflection: &ReflectionRecord) {
+        let key = serde_json::to_string(reflection).unwrap_or_default();
+        if self.first_time(format!("reflection {key}")) {
+            self.inner.reflection(reflection);
+        }
+    }
+
+    fn progress(&mut self, progress: &ProgressRecord) {
+        if self.first_time(format!("progress {}", progress.step)) {
+            self.inner.progress(progress);
+        }
+    }
+
+    fn event(&mut self, event: &TaskEvent) {
+        let key = serde_json::to_string(&event.event).unwrap_or_default();
+        if self.first_time(format!("event {key}")) {
+            self.inner.event(event);
+        }
+    }
+
+    fn outcome(&mut self, outcome: &StepOutcomeRecord) {
+        if self.first_time(format!("outcome {}", outcome.step)) {
+            self.inner.outcome(outcome);
+        }
+    }
+
+    fn call(&mut self, call: &ModelCallRecord) {
+        if self.first_time(format!("call {}", call.seq)) {
+            self.inner.call(call);
+        }
+    }
 }
 
 /// A task an operator took, subscribed to before it was submitted.
@@ -250,14 +329,17 @@ pub(crate) async fn submit_and_follow(
         submitted.task_id, submitted.operator
     );
     let timeout = Duration::from_secs(args.timeout_s);
-    follow_in_terminal(bus, submitted, args.json, timeout, shutdown).await
+    let terminal = Once::new(Terminal::new(args.json));
+    follow_in_terminal(bus, submitted, terminal, timeout, shutdown).await
 }
 
-/// `mobileuse follow TASK_ID`: a task another client submitted, shown from now on as `mobileuse
-/// run` shows its own; the exit code says whether it succeeded.
+/// `mobileuse follow TASK_ID`: a task another client submitted, shown as `mobileuse run` shows
+/// its own: what `recorded` holds of it so far (its run record, when there is one), then the
+/// live records; the exit code says whether it succeeded.
 pub(crate) async fn attach_and_follow(
     bus: &Bus,
     task_id: &TaskId,
+    recorded: impl FnOnce() -> Option<Vec<RunItem>>,
     json: bool,
     timeout: Duration,
     shutdown: &Shutdown,
@@ -268,24 +350,26 @@ pub(crate) async fn attach_and_follow(
         _ => "finished".to_owned(),
     };
     eprintln!("task {task_id}, run by {}, {stands}", submitted.operator);
-    follow_in_terminal(bus, submitted, json, timeout, shutdown).await
+    let mut terminal = Once::new(Terminal::new(json));
+    // Read after subscribing: nothing falls between the record and the live feed.
+    match recorded() {
+        Some(items) => terminal.replay(items.iter()),
+        None => eprintln!("(no run record of it yet: showing its records from now on)"),
+    }
+    follow_in_terminal(bus, submitted, terminal, timeout, shutdown).await
 }
 
 /// Follows `submitted` with the terminal's watcher; the exit code says whether it succeeded.
 async fn follow_in_terminal(
     bus: &Bus,
     submitted: Submitted,
-    json: bool,
+    mut terminal: Once<Terminal>,
     timeout: Duration,
     shutdown: &Shutdown,
 ) -> anyhow::Result<ExitCode> {
     let task_id = submitted.task_id.clone();
-    let mut terminal = Terminal {
-        json,
-        knowledge_shown: false,
-    };
     match follow(bus, submitted, &mut terminal, timeout, shutdown).await? {
-        Followed::Finished(result) => terminal.finish(&task_id, result),
+        Followed::Finished(result) => terminal.inner.finish(&task_id, result),
         Followed::Interrupted => {
             eprintln!(
                 "stopped following task {task_id}; it goes on in the operator (`mobileuse cancel {task_id}` stops it)"
@@ -303,6 +387,13 @@ struct Terminal {
 }
 
 impl Terminal {
+    fn new(json: bool) -> Self {
+        Terminal {
+            json,
+            knowledge_shown: false,
+        }
+    }
+
     fn json_line<T: Serialize>(&self, body: &T) -> bool {
         if self.json {
             match serde_json::to_string(body) {

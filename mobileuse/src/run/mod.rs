@@ -20,7 +20,7 @@ use crate::sim::{SimPorts, SimStack};
 
 pub(crate) use follow::{
     attach, attach_and_follow, cancel, cancel_anywhere, follow, submit, submit_and_follow,
-    Followed, Submitted, Watcher,
+    Followed, Once, Submitted, Watcher,
 };
 pub(crate) use print::{describe, reflection_text};
 
