@@ -23,10 +23,7 @@ pub async fn run(bus: &Bus, args: CancelArgs) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         None if answers.is_empty() => {
-            eprintln!(
-                "no operator answered: is the stack up (`mobileuse up`, or `mobileuse doctor` to \
-                 check) and is this the bus it runs on?"
-            );
+            eprintln!("{}", crate::run::NO_OPERATOR_ANSWERED);
             Ok(ExitCode::FAILURE)
         }
         None => {

@@ -84,7 +84,7 @@ pub enum Command {
     Console(console::ConsoleArgs),
     /// Run a task: submit it to an operator and follow its steps until it ends.
     Run(run::RunArgs),
-    /// Watch a task someone else started, from now on, until it ends.
+    /// Watch a task someone else started: its steps so far, then the live ones until it ends.
     Follow(follow::FollowArgs),
     /// Stop a running task, whichever operator runs it.
     Cancel(cancel::CancelArgs),

@@ -185,6 +185,10 @@ pub(crate) async fn submit(bus: &Bus, request: TaskRequest) -> anyhow::Result<Su
     })
 }
 
+/// What a command that asks every operator says when none answered.
+pub(crate) const NO_OPERATOR_ANSWERED: &str = "no operator answered: is the stack up (`mobileuse \
+    up`, or `mobileuse doctor` to check) and is this the bus it runs on?";
+
 /// Subscribes to a task another client submitted, then finds the operator that runs it (every
 /// operator is asked where the task stands; the one that knows it answers). Also how it
 /// stands then: running at a step, or finished already.
@@ -210,7 +214,7 @@ pub(crate) async fn attach(bus: &Bus, task_id: &TaskId) -> anyhow::Result<(Submi
         .min_by_key(|r| !matches!(r.body.status, TaskStatus::Running { .. }));
     let Some(reply) = known else {
         if asked == 0 {
-            bail!("no operator answered: is the stack up (`mobileuse up`, or `mobileuse doctor` to check)?");
+            bail!(NO_OPERATOR_ANSWERED);
         }
         bail!(
             "no operator knows task {task_id} (asked {asked}): it never started, or its operator's \

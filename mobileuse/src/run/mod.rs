@@ -20,7 +20,7 @@ use crate::sim::{SimPorts, SimStack};
 
 pub(crate) use follow::{
     attach, attach_and_follow, cancel, cancel_anywhere, follow, submit, submit_and_follow,
-    Followed, Once, Submitted, Watcher,
+    Followed, Once, Submitted, Watcher, NO_OPERATOR_ANSWERED,
 };
 pub(crate) use print::{describe, reflection_text};
 
