@@ -82,6 +82,16 @@ impl BusConfig {
             "scouting/multicast/enabled",
             serde_json::json!(self.multicast_scouting),
         ));
+        // A client that lost its router tries again every 250-500 ms (Zenoh's default backs
+        // off from 1 s to 4 s): queries wait for it (`Bus::query`), so the gap is what a task
+        // loses, and every client is back within half a second of its router. A Zenoh
+        // configuration file given with --zenoh-config decides this itself.
+        if self.mode == Mode::Client && self.zenoh_config.is_none() {
+            settings.push((
+                "connect/retry",
+                serde_json::json!({"period_init_ms": 250, "period_max_ms": 500}),
+            ));
+        }
         if let Some(identity) = &self.identity {
             settings.extend(secure::identity_settings(identity)?);
         }

@@ -61,6 +61,8 @@ pub struct Bus {
     session: zenoh::Session,
     keys: Keys,
     sender: Sender,
+    /// A client of a router (Zenoh's `client` mode): it can lose its router and get it back.
+    client: bool,
 }
 
 impl std::fmt::Debug for Bus {
@@ -101,6 +103,7 @@ impl Bus {
             session: self.session.clone(),
             keys: self.keys.clone(),
             sender,
+            client: self.client,
         }
     }
 

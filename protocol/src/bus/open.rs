@@ -85,6 +85,7 @@ impl Bus {
             session,
             keys,
             sender: Sender { role, instance },
+            client: config.mode == Mode::Client,
         })
     }
 

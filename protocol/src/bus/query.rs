@@ -16,26 +16,48 @@ impl Bus {
     /// When one role alone serves `key` ([`crate::Keys::writer`]), a reply claiming another
     /// sender role is dropped (with a warning when another reply is returned) and the next
     /// reply awaited; if no other comes, the error is [`QueryError::WrongSender`].
+    ///
+    /// When this client's link to the router drops (a router restart, a network blip, a TLS
+    /// link Zenoh closed), nothing serves anything until Zenoh has reconnected in the
+    /// background; the query waits for the router and is sent again, within `timeout`. So a
+    /// request may reach its service twice, and every service answers a repeat as it answered
+    /// the first (action ids, task ids; see ARCHITECTURE.md).
     pub async fn query<Req: Message, Rep: Message>(
         &self,
         key: &str,
         request: Req,
         timeout: Duration,
     ) -> Result<Envelope<Rep>, QueryError> {
-        let writer = self.keys.writer(key);
-        let started = Instant::now();
-        let replies = self
-            .send_query(key, request, QueryTarget::BestMatching, timeout)
-            .await?;
+        let bytes = codec::encode(&self.envelope(request)).map_err(BusError::from)?;
         let asked = Asked {
             key,
-            started,
+            started: Instant::now(),
             timeout,
         };
+        let mut retry = Retry::First;
+        loop {
+            match self.query_once(bytes.clone(), &asked).await {
+                Err(QueryError::NoService { .. }) if self.ask_again(&asked, &mut retry).await? => {}
+                other => return other,
+            }
+        }
+    }
+
+    /// One try of [`Bus::query`], in the time `asked` has left.
+    async fn query_once<Rep: Message>(
+        &self,
+        bytes: Vec<u8>,
+        asked: &Asked<'_>,
+    ) -> Result<Envelope<Rep>, QueryError> {
+        let key = asked.key;
+        let writer = self.keys.writer(key);
+        let replies = self
+            .send_bytes(key, bytes, QueryTarget::BestMatching, asked.left())
+            .await?;
         let mut dropped = None;
         loop {
             let next = tokio::time::timeout_at(
-                (started + timeout + Duration::from_millis(500)).into(),
+                (asked.started + asked.timeout + Duration::from_millis(500)).into(),
                 replies.recv_async(),
             )
             .await
@@ -49,7 +71,7 @@ impl Bus {
             };
             // A dropped reply is logged when another answer is returned, and returned when it
             // was the last word.
-            match read_reply::<Rep>(&reply, writer, &asked) {
+            match read_reply::<Rep>(&reply, writer, asked) {
                 Err(QueryError::WrongSender(wrong)) => {
                     if let Some(earlier) = dropped.replace(wrong) {
                         warn!(%key, "{earlier}");
@@ -63,6 +85,57 @@ impl Bus {
                 }
             }
         }
+    }
+
+    /// After "nothing serves": whether to send the query again. A client that lost its link
+    /// to the router gets this answer for everything until Zenoh has reconnected, and may get
+    /// it just as the link drops, before the session has seen it go. So: with no router, wait
+    /// for it (within the time left; `Err` when it does not come back) and ask again, and
+    /// keep asking for a moment after it is back (the services rejoin it one by one); with a
+    /// router, look once more a little later. Only then is "nothing serves" the answer.
+    async fn ask_again(&self, asked: &Asked<'_>, state: &mut Retry) -> Result<bool, QueryError> {
+        if !self.client || asked.left() < SECOND_LOOK {
+            return Ok(false);
+        }
+        if self.has_router().await {
+            match *state {
+                Retry::First => {
+                    tokio::time::sleep(SECOND_LOOK).await;
+                    *state = Retry::LookedAgain;
+                    if self.has_router().await {
+                        return Ok(true);
+                    }
+                }
+                Retry::LookedAgain => return Ok(false),
+                Retry::Rejoined(at) => {
+                    let just_back = at.elapsed() < REJOIN_GRACE;
+                    if just_back {
+                        tokio::time::sleep(RETRY_PAUSE).await;
+                    }
+                    return Ok(just_back);
+                }
+            }
+        }
+        warn!(
+            key = %asked.key,
+            "the link to the Zenoh router dropped; asking again once it is back"
+        );
+        while !self.has_router().await {
+            if asked.left() < RETRY_PAUSE {
+                return Err(QueryError::RouterLost {
+                    key: asked.key.to_owned(),
+                    timeout_ms: asked.timeout.as_millis() as u64,
+                });
+            }
+            tokio::time::sleep(RETRY_PAUSE / 2).await;
+        }
+        *state = Retry::Rejoined(Instant::now());
+        Ok(true)
+    }
+
+    /// Whether this session is connected to a router now.
+    async fn has_router(&self) -> bool {
+        self.session.info().routers_zid().await.next().is_some()
     }
 
     /// Sends `request` to every queryable matching `key` and collects their replies until
@@ -109,6 +182,17 @@ impl Bus {
         timeout: Duration,
     ) -> Result<Replies, BusError> {
         let bytes = codec::encode(&self.envelope(request))?;
+        self.send_bytes(key, bytes, target, timeout).await
+    }
+
+    /// [`Bus::send_query`] of a request already encoded.
+    async fn send_bytes(
+        &self,
+        key: &str,
+        bytes: Vec<u8>,
+        target: QueryTarget,
+        timeout: Duration,
+    ) -> Result<Replies, BusError> {
         self.session
             .get(key.to_owned())
             .payload(bytes)
@@ -124,6 +208,25 @@ impl Bus {
 /// The replies to one query, as Zenoh delivers them.
 type Replies = zenoh::handlers::FifoChannelHandler<Reply>;
 
+/// How long after its router came back a client still asks again when nothing serves a key:
+/// the services reconnect too, each on its own schedule (every 250-500 ms, `BusConfig`).
+const REJOIN_GRACE: Duration = Duration::from_secs(2);
+
+/// The pause between two tries while the router or the services rejoin.
+const RETRY_PAUSE: Duration = Duration::from_millis(100);
+
+/// How long a client with its router waits before asking again once: a link that just
+/// dropped is gone or back by then (so "nothing serves" takes this long to be sure).
+const SECOND_LOOK: Duration = Duration::from_millis(250);
+
+/// How far a query has got with asking again after "nothing serves" ([`Bus::ask_again`]).
+#[derive(Debug, Clone, Copy)]
+enum Retry {
+    First,
+    LookedAgain,
+    Rejoined(Instant),
+}
+
 /// One query on its way: where it went, when, and how long it may take.
 struct Asked<'a> {
     key: &'a str,
@@ -132,6 +235,11 @@ struct Asked<'a> {
 }
 
 impl Asked<'_> {
+    /// The time this query has left.
+    fn left(&self) -> Duration {
+        self.timeout.saturating_sub(self.started.elapsed())
+    }
+
     fn timed_out(&self) -> bool {
         self.started.elapsed() + Duration::from_millis(50) >= self.timeout
     }
@@ -190,6 +298,8 @@ pub enum QueryError {
     Timeout { key: String, timeout_ms: u64 },
     #[error("nothing serves {key}; is that process running and connected to the same router? (On the secure profile the router also drops queries this identity may not send: `mobileuse secure acl` lists who may query what.)")]
     NoService { key: String },
+    #[error("the link to the Zenoh router dropped while asking {key} and did not come back within {timeout_ms} ms; is the router running? (`mobileuse doctor` checks the bus)")]
+    RouterLost { key: String, timeout_ms: u64 },
     #[error("service error: {0}")]
     Service(ServiceError),
     /// The only reply claimed a sender that does not serve this key.
@@ -208,6 +318,7 @@ impl QueryError {
             self,
             QueryError::Timeout { .. }
                 | QueryError::NoService { .. }
+                | QueryError::RouterLost { .. }
                 | QueryError::Bus(_)
                 | QueryError::WrongSender(_)
         )
