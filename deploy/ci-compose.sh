@@ -46,6 +46,8 @@ pids=()
 cleanup() {
     set +e
     "${COMPOSE[@]}" down -v --remove-orphans >/dev/null 2>&1
+    # The image is made again on every run (half a GB); the debootstrap base is kept.
+    "$DOCKER" image rm -f mobileuse:ci >/dev/null 2>&1
     for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null; done
     [ -n "${ADB_PORT:-}" ] && adb -P "$ADB_PORT" kill-server >/dev/null 2>&1
     rm -rf "$WORK"
