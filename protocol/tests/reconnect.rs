@@ -215,13 +215,33 @@ async fn a_query_asked_as_the_link_drops_is_answered_once_the_link_is_back() {
         3
     );
 
+    // The same for a query sent to every service of a key.
+    tokio::time::sleep(Duration::from_secs(2)).await; // past the rejoin grace
+    relay.cut();
+    let all = caller
+        .query_all::<Heartbeat, Heartbeat>(
+            &key,
+            Heartbeat {
+                seq: 4,
+                note: String::new(),
+            },
+            Duration::from_secs(5),
+        )
+        .await
+        .unwrap();
+    assert_eq!(
+        all.iter().map(|r| r.body.seq).collect::<Vec<_>>(),
+        [4],
+        "asked every service as the link dropped"
+    );
+
     // With the router there, a key nobody serves is still said at once.
     tokio::time::sleep(Duration::from_secs(2)).await; // past the rejoin grace
     let unserved = caller
         .keys()
         .service(Role::Test, &InstanceId::new("nobody").unwrap());
     let asked = Instant::now();
-    let err = echo(&caller, &unserved, 4, Duration::from_secs(10))
+    let err = echo(&caller, &unserved, 5, Duration::from_secs(10))
         .await
         .unwrap_err();
     assert!(

@@ -140,52 +140,42 @@ impl Bus {
 
     /// Sends `request` to every queryable matching `key` and collects their replies until
     /// `timeout` (e.g. every bridge's `device/*/info`). Replies that do not decode are
-    /// logged and left out.
+    /// logged and left out. When none came because this client's link to the router dropped,
+    /// it asks again as [`Bus::query`] does (and gives back none if the router stays away).
     pub async fn query_all<Req: Message, Rep: Message>(
         &self,
         key: &str,
         request: Req,
         timeout: Duration,
     ) -> Result<Vec<Envelope<Rep>>, BusError> {
-        let replies = self
-            .send_query(key, request, QueryTarget::All, timeout)
-            .await?;
-        let writer = self.keys.writer(key);
-        let mut out = Vec::new();
-        let collect = async {
-            while let Ok(reply) = replies.recv_async().await {
-                if let Ok(sample) = reply.result() {
-                    match decode_payload::<Rep>(sample.payload()) {
-                        Ok(env) => match from_writer(env, writer) {
-                            Ok(env) => out.push(env),
-                            Err(wrong) => warn!(key = %sample.key_expr(), "{wrong}"),
-                        },
-                        Err(e) => warn!(key = %sample.key_expr(), "unreadable reply: {e}"),
-                    }
-                }
-            }
+        let bytes = codec::encode(&self.envelope(request))?;
+        let asked = Asked {
+            key,
+            started: Instant::now(),
+            timeout,
         };
-        let _ = tokio::time::timeout(timeout + Duration::from_millis(500), collect).await;
-        Ok(out)
+        let mut retry = Retry::First;
+        loop {
+            let replies = self
+                .send_bytes(key, bytes.clone(), QueryTarget::All, asked.left())
+                .await?;
+            let out = collect_all::<Rep>(replies, self.keys.writer(key), &asked).await;
+            // No answer at all before the deadline: as for `query`, the link may have dropped.
+            if out.is_empty()
+                && !asked.timed_out()
+                && matches!(self.ask_again(&asked, &mut retry).await, Ok(true))
+            {
+                continue;
+            }
+            return Ok(out);
+        }
     }
 }
 
 impl Bus {
-    /// Sends `request` to the queryables of `key` that `target` picks; the replies arrive on
-    /// the returned channel until `timeout`. Every reply is kept (no consolidation) so a
-    /// reply from the wrong sender cannot hide the right one.
-    async fn send_query<Req: Message>(
-        &self,
-        key: &str,
-        request: Req,
-        target: QueryTarget,
-        timeout: Duration,
-    ) -> Result<Replies, BusError> {
-        let bytes = codec::encode(&self.envelope(request))?;
-        self.send_bytes(key, bytes, target, timeout).await
-    }
-
-    /// [`Bus::send_query`] of a request already encoded.
+    /// Sends an encoded request to the queryables of `key` that `target` picks; the replies
+    /// arrive on the returned channel until `timeout`. Every reply is kept (no consolidation)
+    /// so a reply from the wrong sender cannot hide the right one.
     async fn send_bytes(
         &self,
         key: &str,
@@ -261,6 +251,32 @@ impl Asked<'_> {
             }
         }
     }
+}
+
+/// Every answer to a query sent to all, until its replies end or its time is up. Replies that
+/// do not decode, or come from a sender that does not serve the key, are logged and left out.
+async fn collect_all<Rep: Message>(
+    replies: Replies,
+    writer: Option<Role>,
+    asked: &Asked<'_>,
+) -> Vec<Envelope<Rep>> {
+    let mut out = Vec::new();
+    let collect = async {
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result() {
+                match decode_payload::<Rep>(sample.payload()) {
+                    Ok(env) => match from_writer(env, writer) {
+                        Ok(env) => out.push(env),
+                        Err(wrong) => warn!(key = %sample.key_expr(), "{wrong}"),
+                    },
+                    Err(e) => warn!(key = %sample.key_expr(), "unreadable reply: {e}"),
+                }
+            }
+        }
+    };
+    let deadline = asked.started + asked.timeout + Duration::from_millis(500);
+    let _ = tokio::time::timeout_at(deadline.into(), collect).await;
+    out
 }
 
 /// One reply: the service's answer, its error reply, or Zenoh's own error.
