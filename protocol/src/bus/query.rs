@@ -29,11 +29,7 @@ impl Bus {
         timeout: Duration,
     ) -> Result<Envelope<Rep>, QueryError> {
         let bytes = codec::encode(&self.envelope(request)).map_err(BusError::from)?;
-        let asked = Asked {
-            key,
-            started: Instant::now(),
-            timeout,
-        };
+        let asked = Asked::now(key, timeout);
         let mut retry = Retry::First;
         loop {
             match self.query_once(bytes.clone(), &asked).await {
@@ -149,11 +145,7 @@ impl Bus {
         timeout: Duration,
     ) -> Result<Vec<Envelope<Rep>>, BusError> {
         let bytes = codec::encode(&self.envelope(request))?;
-        let asked = Asked {
-            key,
-            started: Instant::now(),
-            timeout,
-        };
+        let asked = Asked::now(key, timeout);
         let mut retry = Retry::First;
         loop {
             let replies = self
@@ -224,7 +216,16 @@ struct Asked<'a> {
     timeout: Duration,
 }
 
-impl Asked<'_> {
+impl<'a> Asked<'a> {
+    /// A query of `key` sent now, with `timeout` to answer.
+    fn now(key: &'a str, timeout: Duration) -> Self {
+        Asked {
+            key,
+            started: Instant::now(),
+            timeout,
+        }
+    }
+
     /// The time this query has left.
     fn left(&self) -> Duration {
         self.timeout.saturating_sub(self.started.elapsed())
