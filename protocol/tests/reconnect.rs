@@ -151,21 +151,24 @@ async fn a_router_that_does_not_come_back_is_said_to_be_lost_at_the_deadline() {
 }
 
 /// A TCP relay from a port of its own to `target`; `cut` drops every connection through it
-/// (a network blip), and new connections are relayed again.
+/// (a network blip), `cut_for` also refuses new ones for a while (a longer outage).
 struct Relay {
     port: u16,
-    cut: tokio::sync::watch::Sender<u64>,
+    /// Until when connections are refused; every change drops those open.
+    down_until: tokio::sync::watch::Sender<Instant>,
 }
 
 impl Relay {
     async fn start(target: std::net::SocketAddr) -> Relay {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let port = listener.local_addr().unwrap().port();
-        let (cut, cuts) = tokio::sync::watch::channel(0u64);
+        let (down_until, cuts) = tokio::sync::watch::channel(Instant::now());
         tokio::spawn(async move {
             while let Ok((mut inbound, _)) = listener.accept().await {
                 let mut cuts = cuts.clone();
-                cuts.borrow_and_update();
+                if *cuts.borrow_and_update() > Instant::now() {
+                    continue; // refused: dropping it closes it
+                }
                 tokio::spawn(async move {
                     let Ok(mut outbound) = tokio::net::TcpStream::connect(target).await else {
                         return;
@@ -177,11 +180,15 @@ impl Relay {
                 });
             }
         });
-        Relay { port, cut }
+        Relay { port, down_until }
     }
 
     fn cut(&self) {
-        self.cut.send_modify(|n| *n += 1);
+        self.cut_for(Duration::ZERO);
+    }
+
+    fn cut_for(&self, down: Duration) {
+        self.down_until.send_replace(Instant::now() + down);
     }
 }
 
@@ -253,4 +260,55 @@ async fn a_query_asked_as_the_link_drops_is_answered_once_the_link_is_back() {
         "said at once: {:?}",
         asked.elapsed()
     );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_message_published_while_the_link_is_down_arrives_once_it_is_back() {
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let relay = Relay::start(format!("127.0.0.1:{port}").parse().unwrap()).await;
+    let via_relay = format!("tcp/127.0.0.1:{}", relay.port);
+    let (_router, server, caller, _) = stack(&endpoint, &via_relay).await;
+    let key = caller.keys().root().to_owned() + "/test/published";
+    let heard = server.0.subscribe::<Heartbeat>(&key).await.unwrap();
+    let hear = |seq: u64| {
+        let heard = &heard;
+        async move {
+            loop {
+                let (_, message) = heard.recv().await.expect("subscribed");
+                if message.unwrap().body.seq == seq {
+                    return;
+                }
+            }
+        }
+    };
+    let beat = |seq| Heartbeat {
+        seq,
+        note: String::new(),
+    };
+    // The subscription reaches the router a moment after `subscribe` returns.
+    within(STEP_S, "the first message", async {
+        loop {
+            caller.publish(&key, beat(1)).await.unwrap();
+            if tokio::time::timeout(Duration::from_millis(200), hear(1))
+                .await
+                .is_ok()
+            {
+                return;
+            }
+        }
+    })
+    .await;
+
+    // The caller's link drops and stays down for a second; it publishes meanwhile.
+    relay.cut_for(Duration::from_secs(1));
+    tokio::time::sleep(Duration::from_millis(200)).await; // it has seen the link go
+    let published = Instant::now();
+    caller.publish(&key, beat(2)).await.unwrap();
+    assert!(
+        published.elapsed() >= Duration::from_millis(500),
+        "the publication waited for the router: {:?}",
+        published.elapsed()
+    );
+    within(5, "the message published while the link was down", hear(2)).await;
 }

@@ -25,6 +25,8 @@ pub use query::QueryError;
 pub use serve::Service;
 pub use watch::{BusEvent, Watch};
 
+use std::time::{Duration, Instant};
+
 use crate::codec::{self, DecodeError, Envelope, Sender, WrongSender};
 use crate::keys::{BadRoot, Keys};
 use crate::limits;
@@ -50,6 +52,9 @@ pub enum BusError {
     #[error(transparent)]
     Encode(#[from] codec::EncodeError),
 }
+
+/// How often a client without its router looks whether Zenoh has it back.
+const ROUTER_POLL: Duration = Duration::from_millis(50);
 
 fn zerr(e: impl std::fmt::Display) -> BusError {
     BusError::Zenoh(e.to_string())
@@ -95,6 +100,24 @@ impl Bus {
             role,
             instance: self.sender.instance.clone(),
         })
+    }
+
+    /// Whether this session is connected to a router now.
+    async fn has_router(&self) -> bool {
+        self.session.info().routers_zid().await.next().is_some()
+    }
+
+    /// Waits until this session is connected to a router again, at most `within`; whether it
+    /// is. Zenoh reconnects a client in the background (every 250-500 ms, [`BusConfig`]).
+    async fn router_back(&self, within: Duration) -> bool {
+        let until = Instant::now() + within;
+        while !self.has_router().await {
+            if Instant::now() + ROUTER_POLL >= until {
+                return false;
+            }
+            tokio::time::sleep(ROUTER_POLL).await;
+        }
+        true
     }
 
     /// The same session with another envelope sender (a test playing a second caller).

@@ -1,5 +1,7 @@
 //! Publishing messages and typed subscriptions to them.
 
+use std::time::Duration;
+
 use tracing::warn;
 use zenoh::qos::CongestionControl;
 
@@ -8,11 +10,25 @@ use crate::codec::{self, DecodeError, Envelope};
 use crate::messages::Message;
 use crate::role::Role;
 
+/// How long a publication waits for a client's router to come back.
+pub const PUBLISH_WAIT: Duration = Duration::from_secs(5);
+
 impl Bus {
     /// Publishes one message. Always with blocking congestion control: a dropped step record
-    /// or frame is a lost run, and the default `Drop` loses large payloads under load.
+    /// or frame is a lost run, and the default `Drop` loses large payloads under load. A
+    /// client whose link to the router just dropped would send it nowhere, so it waits for
+    /// Zenoh to reconnect, at most [`PUBLISH_WAIT`], and then publishes (with a warning, to
+    /// nobody, if the router is still away).
     pub async fn publish<T: Message>(&self, key: &str, body: T) -> Result<(), BusError> {
         let bytes = codec::encode(&self.envelope(body))?;
+        if self.client && !self.has_router().await && !self.router_back(PUBLISH_WAIT).await {
+            warn!(
+                %key,
+                "published with no link to the Zenoh router for {} s: nobody hears it; is the \
+                 router running?",
+                PUBLISH_WAIT.as_secs()
+            );
+        }
         self.session
             .put(key, bytes)
             .congestion_control(CongestionControl::Block)

@@ -116,22 +116,14 @@ impl Bus {
             key = %asked.key,
             "the link to the Zenoh router dropped; asking again once it is back"
         );
-        while !self.has_router().await {
-            if asked.left() < RETRY_PAUSE {
-                return Err(QueryError::RouterLost {
-                    key: asked.key.to_owned(),
-                    timeout_ms: asked.timeout.as_millis() as u64,
-                });
-            }
-            tokio::time::sleep(RETRY_PAUSE / 2).await;
+        if !self.router_back(asked.left()).await {
+            return Err(QueryError::RouterLost {
+                key: asked.key.to_owned(),
+                timeout_ms: asked.timeout.as_millis() as u64,
+            });
         }
         *state = Retry::Rejoined(Instant::now());
         Ok(true)
-    }
-
-    /// Whether this session is connected to a router now.
-    async fn has_router(&self) -> bool {
-        self.session.info().routers_zid().await.next().is_some()
     }
 
     /// Sends `request` to every queryable matching `key` and collects their replies until
