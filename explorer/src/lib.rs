@@ -26,7 +26,8 @@ use std::sync::{Arc, Mutex};
 
 use mobileuse_model::{ModelArgs, ModelClient, ModelConfig};
 use mobileuse_protocol::{
-    Bus, Envelope, ErrorCode, ExploreRequest, KnowledgeQuery, KnowledgeReply, Role, ServiceError,
+    Bus, Envelope, ErrorCode, ExploreReport, ExploreRequest, KnowledgeQuery, KnowledgeReply, Role,
+    ServiceError, TaskId,
 };
 use mobileuse_runtime::shutdown::Shutdown;
 use mobileuse_runtime::{Common, RoleArgs};
@@ -168,13 +169,12 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     };
 
     let explore_key = bus.keys().service(Role::Explorer, &bus.sender().instance);
-    // One exploration at a time per instance: two would fight over the phone.
-    let busy = Arc::new(tokio::sync::Mutex::new(()));
+    let exploring = Arc::new(Mutex::new(Exploring::default()));
     let explore_service = {
         let (bus2, store, settings) = (bus.clone(), store.clone(), config.settings.clone());
         bus.serve(&explore_key, move |request: Envelope<ExploreRequest>| {
             let (bus, store, settings) = (bus2.clone(), store.clone(), settings.clone());
-            let (models, busy) = (models.clone(), busy.clone());
+            let (models, exploring) = (models.clone(), exploring.clone());
             async move {
                 let models = models.ok_or_else(|| {
                     let advice = mobileuse_model::HOW_TO_CONFIGURE.replace("ROLE", "explorer");
@@ -187,13 +187,33 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
                         "no app to explore",
                     ));
                 }
-                let Ok(_guard) = busy.try_lock() else {
-                    return Err(ServiceError::new(
+                let turn = exploring.lock().expect("exploring").turn(&request.run_id);
+                match turn {
+                    Turn::Run(report) => {
+                        let outcome =
+                            explore::explore(&bus, &models, &store, &settings, request).await;
+                        report.send_replace(Some(outcome.clone()));
+                        outcome
+                    }
+                    Turn::Repeat(mut report) => {
+                        info!(
+                            run_id = %request.run_id,
+                            "the same exploration asked again (its caller's link dropped?): \
+                             answering with its report"
+                        );
+                        let outcome = report.wait_for(Option::is_some).await.map_err(|_| {
+                            ServiceError::new(
+                                ErrorCode::Internal,
+                                "the exploration ended without a report; ask again",
+                            )
+                        })?;
+                        outcome.clone().expect("waited for a report")
+                    }
+                    Turn::Busy => Err(ServiceError::new(
                         ErrorCode::Unavailable,
                         "this explorer is already exploring; wait for it or start another instance",
-                    ));
-                };
-                explore::explore(&bus, &models, &store, &settings, request).await
+                    )),
+                }
             }
         })
         .await?
@@ -208,6 +228,42 @@ pub async fn run(config: ExplorerConfig, bus: Bus, shutdown: Shutdown) -> anyhow
     drop(explore_service);
     drop(knowledge_service);
     Ok(())
+}
+
+/// What one exploration request ends with.
+type Outcome = Result<ExploreReport, ServiceError>;
+
+/// The exploration an instance runs (one at a time: two would fight over the phone), with
+/// its report once it has one. A request repeated with the same run id (its caller's link to
+/// the router dropped and `Bus::query` asked again) is answered with that report, neither
+/// refused nor explored twice.
+#[derive(Default)]
+struct Exploring {
+    current: Option<(TaskId, tokio::sync::watch::Receiver<Option<Outcome>>)>,
+}
+
+/// What a request for an exploration does.
+enum Turn {
+    /// Explore, and send the report here.
+    Run(tokio::sync::watch::Sender<Option<Outcome>>),
+    /// Wait for the report of the same exploration, asked before.
+    Repeat(tokio::sync::watch::Receiver<Option<Outcome>>),
+    /// Another exploration is running.
+    Busy,
+}
+
+impl Exploring {
+    fn turn(&mut self, run_id: &TaskId) -> Turn {
+        match &self.current {
+            Some((id, report)) if id == run_id => Turn::Repeat(report.clone()),
+            Some((_, report)) if report.borrow().is_none() => Turn::Busy,
+            _ => {
+                let (send, report) = tokio::sync::watch::channel(None);
+                self.current = Some((run_id.clone(), report));
+                Turn::Run(send)
+            }
+        }
+    }
 }
 
 /// The exploring agent (at the exploration temperature) and the reviewer; `None` with a
@@ -257,4 +313,41 @@ async fn answer(
         None => items,
     };
     Ok(KnowledgeReply { items })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(run: &str) -> Outcome {
+        Ok(ExploreReport {
+            run_id: TaskId::new(run).unwrap(),
+            steps: 3,
+            learned: Vec::new(),
+            stopped_because: "the step budget".into(),
+        })
+    }
+
+    #[test]
+    fn a_repeated_run_id_waits_for_its_report_and_another_waits_its_turn() {
+        let mut exploring = Exploring::default();
+        let a = TaskId::new("a").unwrap();
+        let b = TaskId::new("b").unwrap();
+        let Turn::Run(send) = exploring.turn(&a) else {
+            panic!("the first exploration runs");
+        };
+        assert!(matches!(exploring.turn(&b), Turn::Busy), "one at a time");
+        let Turn::Repeat(repeat) = exploring.turn(&a) else {
+            panic!("the same run id asked again waits for it");
+        };
+        send.send_replace(Some(report("a")));
+        assert_eq!(*repeat.borrow(), Some(report("a")));
+        // Finished: a late repeat still gets the report; another run id runs now.
+        let Turn::Repeat(late) = exploring.turn(&a) else {
+            panic!("a repeat after the end gets the report");
+        };
+        assert_eq!(*late.borrow(), Some(report("a")));
+        assert!(matches!(exploring.turn(&b), Turn::Run(_)));
+        assert!(matches!(exploring.turn(&a), Turn::Busy), "b runs now");
+    }
 }

@@ -311,23 +311,41 @@ async fn exploration_stops_at_its_budgets_and_refuses_destructive_actions() {
         "only the two executed swipes are summarized"
     );
 
-    // The time budget.
+    // The time budget, asked twice with the same run id (as a query is sent again when its
+    // caller's link to the router drops) and once with another run id while it runs.
+    let ask = |run: &'static str, wait_ms: u64| {
+        let (pool, device) = (&pool, device.clone());
+        async move {
+            tokio::time::sleep(Duration::from_millis(wait_ms)).await;
+            pool.request::<ExploreRequest, ExploreReport>(
+                ExploreRequest {
+                    run_id: TaskId::new(run).unwrap(),
+                    device,
+                    app: "Notes".into(),
+                    max_steps: 1000,
+                    max_duration_ms: 2500,
+                },
+                Duration::from_secs(30),
+            )
+            .await
+        }
+    };
     let started = Instant::now();
-    let report: ExploreReport = pool
-        .request::<ExploreRequest, ExploreReport>(
-            ExploreRequest {
-                run_id: TaskId::new("explore-time").unwrap(),
-                device,
-                app: "Notes".into(),
-                max_steps: 1000,
-                max_duration_ms: 2500,
-            },
-            Duration::from_secs(30),
-        )
-        .await
-        .unwrap()
-        .reply
-        .body;
+    let (first, again, other) = tokio::join!(
+        ask("explore-time", 0),
+        ask("explore-time", 500),
+        ask("explore-other", 500)
+    );
+    let report = first.unwrap().reply.body;
+    assert_eq!(
+        again.unwrap().reply.body,
+        report,
+        "the repeated request gets the same exploration's report"
+    );
+    let refused = other
+        .expect_err("another exploration waits its turn")
+        .to_string();
+    assert!(refused.contains("already exploring"), "{refused}");
     let elapsed = started.elapsed();
     assert!(report.stopped_because.contains("time budget"), "{report:?}");
     assert!(report.steps < 1000);
