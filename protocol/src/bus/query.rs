@@ -21,7 +21,7 @@ impl Bus {
     /// link Zenoh closed), nothing serves anything until Zenoh has reconnected in the
     /// background; the query waits for the router and is sent again, within `timeout`. So a
     /// request may reach its service twice, and every service answers a repeat as it answered
-    /// the first (action ids, task ids; see ARCHITECTURE.md).
+    /// the first (action ids, task ids, run ids; see ARCHITECTURE.md, "Invariants").
     pub async fn query<Req: Message, Rep: Message>(
         &self,
         key: &str,
