@@ -18,7 +18,7 @@ use std::process::Stdio;
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use mobileuse_protocol::{Bus, BusConfig, InstanceId, Mode, Role};
+use mobileuse_protocol::{Bus, BusConfig, InstanceId, Mode, Role, Subscription, TaskEvent};
 pub use mobileuse_test_support::{child_env, free_port, within, TempDir};
 
 pub mod bench;
@@ -121,7 +121,55 @@ impl Router {
     }
 }
 
+/// Every task's lifecycle events on a router, heard by a client of its own (kept here:
+/// dropping the bus would close the session the subscription lives on). Derefs to the
+/// subscription.
+pub struct TaskEvents {
+    events: Subscription<TaskEvent>,
+    _bus: Bus,
+}
+
+impl std::ops::Deref for TaskEvents {
+    type Target = Subscription<TaskEvent>;
+
+    fn deref(&self) -> &Self::Target {
+        &self.events
+    }
+}
+
+impl TaskEvents {
+    /// What `pick` makes of the first event it takes, within `seconds` (a panic naming `what`
+    /// otherwise). Every event must decode.
+    pub async fn first<T>(
+        &self,
+        seconds: u64,
+        what: &str,
+        mut pick: impl FnMut(&TaskEvent) -> Option<T>,
+    ) -> T {
+        within(seconds, what, async {
+            loop {
+                let (_, event) = self.events.recv().await.expect("task events");
+                if let Some(found) = pick(&event.expect("a task event decodes").body) {
+                    return found;
+                }
+            }
+        })
+        .await
+    }
+}
+
 impl Router {
+    /// A `cli` client named `instance` subscribed to every task's events; subscribe before
+    /// starting what it is to hear.
+    pub async fn task_events(&self, instance: &str) -> TaskEvents {
+        let bus = self.client(Role::Cli, instance).await;
+        let events = bus
+            .subscribe::<TaskEvent>(&bus.keys().all_task_events())
+            .await
+            .expect("subscribed to task events");
+        TaskEvents { events, _bus: bus }
+    }
+
     /// Waits until at least one instance of `role` is alive on this router (30 s at most).
     pub async fn wait_for_role(&self, role: Role) {
         let caller = self.client(Role::Cli, "probe").await;

@@ -10,7 +10,7 @@ use mobileuse_e2e::groceries::{run_task, slow_groceries_model};
 use mobileuse_e2e::{
     finish, spawn_operator, spawn_recorder, within, PhoneRig, Proc, Router, TempDir,
 };
-use mobileuse_protocol::{Role, TaskEvent, TaskEventKind, TaskId, TaskOutcome};
+use mobileuse_protocol::{Role, TaskEventKind, TaskId, TaskOutcome};
 
 /// `mobileuse cancel ID` against `router`: its exit code and what it printed.
 async fn cancel(router: &Router, id: &str) -> (Option<i32>, String) {
@@ -31,23 +31,14 @@ async fn a_running_task_is_followed_and_cancelled_by_its_id_alone() {
     router.wait_for_role(Role::Recorder).await;
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;
-    let watcher = router.client(Role::Cli, "watcher").await;
-    let events = watcher
-        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
-        .await
-        .unwrap();
+    let events = router.task_events("watcher").await;
 
     let mut run = run_task(&router, &rig.serial);
-    let task_id: TaskId = within(120, "step 1 finishes", async {
-        loop {
-            let (_, event) = events.recv().await.expect("events");
-            let event = event.unwrap().body;
-            if event.event == (TaskEventKind::StepFinished { step: 1 }) {
-                return event.task_id;
-            }
-        }
-    })
-    .await;
+    let task_id: TaskId = events
+        .first(120, "step 1 finishes", |e| {
+            (e.event == TaskEventKind::StepFinished { step: 1 }).then(|| e.task_id.clone())
+        })
+        .await;
 
     // A second terminal follows it by id: it finds the operator, shows the steps so far from
     // the run record (step 0 was over before it started), then the next ones live.

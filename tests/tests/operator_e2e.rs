@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use mobileuse_e2e::groceries::{groceries_notes, note_steps, run_task, INSTRUCTION};
 use mobileuse_e2e::{spawn_operator, within, PhoneRig, Proc, Router};
-use mobileuse_protocol::{Role, TaskEvent, TaskEventKind};
+use mobileuse_protocol::{Role, TaskEventKind};
 use mobileuse_test_support::{Script, ScriptEntry, ScriptedModel};
 
 fn operator(router: &Router, model: &ScriptedModel, journal: &std::path::Path) -> Proc {
@@ -204,24 +204,13 @@ async fn a_bridge_and_an_operator_killed_mid_action_still_type_the_title_once() 
 /// on for the caller to clear), so the action is still running when the operator dies.
 /// Returns the task's `mobileuse run`.
 async fn kill_operator_in_step_4(router: &Router, rig: &PhoneRig, first: &mut Proc) -> Proc {
-    let watcher = router.client(Role::Cli, "watcher").await;
-    let events = watcher
-        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
-        .await
-        .unwrap();
+    let events = router.task_events("watcher").await;
     let run = run_task(router, &rig.serial);
-    within(120, "step 4 starts", async {
-        loop {
-            let (_, event) = events.recv().await.expect("events");
-            if matches!(
-                event.unwrap().body.event,
-                TaskEventKind::StepStarted { step: 4 }
-            ) {
-                break;
-            }
-        }
-    })
-    .await;
+    events
+        .first(120, "step 4 starts", |e| {
+            matches!(e.event, TaskEventKind::StepStarted { step: 4 }).then_some(())
+        })
+        .await;
     rig.adb.shell(&rig.serial, "simctl fault delay 1500").await;
     tokio::time::sleep(Duration::from_millis(2500)).await;
     assert!(

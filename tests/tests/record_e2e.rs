@@ -9,10 +9,10 @@ use std::time::Duration;
 use mobileuse_e2e::groceries::{groceries_notes, run_task, slow_groceries_model, INSTRUCTION};
 use mobileuse_e2e::webdriver::{missing_browser, Browser};
 use mobileuse_e2e::{
-    finish, spawn_operator, spawn_recorder, within, PhoneRig, Proc, Router, TempDir,
+    finish, spawn_operator, spawn_recorder, within, PhoneRig, Proc, Router, TaskEvents, TempDir,
 };
 use mobileuse_protocol::{
-    Action, ReflectionLevel, Role, RunItem, StepExecution, TaskEvent, TaskEventKind, TaskOutcome,
+    Action, ReflectionLevel, Role, RunItem, StepExecution, TaskEventKind, TaskOutcome,
 };
 use mobileuse_recorder::record::Record;
 
@@ -32,16 +32,12 @@ async fn finished_record(runs: &Path, steps: usize) -> Record {
 }
 
 /// Waits for the operator to announce `StepFinished { step }`.
-async fn step_finished(events: &mobileuse_protocol::Subscription<TaskEvent>, step: u32) {
-    within(120, "a step finishes", async {
-        loop {
-            let (_, event) = events.recv().await.expect("events");
-            if event.unwrap().body.event == (TaskEventKind::StepFinished { step }) {
-                return;
-            }
-        }
-    })
-    .await;
+async fn step_finished(events: &TaskEvents, step: u32) {
+    events
+        .first(120, "a step finishes", |e| {
+            (e.event == TaskEventKind::StepFinished { step }).then_some(())
+        })
+        .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
@@ -57,11 +53,7 @@ async fn a_recorder_killed_mid_run_still_leaves_a_whole_record_a_report_and_a_re
     let _operator = spawn_operator(&router, &model.base_url(), journal.path());
     router.wait_for_role(Role::Operator).await;
 
-    let watcher = router.client(Role::Cli, "watcher").await;
-    let events = watcher
-        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
-        .await
-        .unwrap();
+    let events = router.task_events("watcher").await;
     let mut run = run_task(&router, &rig.serial);
     step_finished(&events, 2).await;
     assert!(

@@ -270,11 +270,7 @@ async fn a_fake_finished_event_does_not_end_mobileuse_run() {
     let _operator = spawn_operator(&router, &model.base_url(), &journal);
     router.wait_for_role(Role::Operator).await;
 
-    let watcher = router.client(Role::Cli, "spoof-watcher").await;
-    let events = watcher
-        .subscribe::<TaskEvent>(&watcher.keys().all_task_events())
-        .await
-        .unwrap();
+    let events = router.task_events("spoof-watcher").await;
     let mut run = run_task(&router, &rig.serial);
     let task = accepted_task(&events).await;
 
